@@ -72,7 +72,12 @@ class Friction:
     @property
     def is_zero(self) -> bool:
         """True when every coefficient is the number 0 (not a symbol)."""
-        coeffs = (self.cart_viscous, self.cart_coulomb, self.pendulum_viscous, self.pendulum_coulomb)
+        coeffs = (
+            self.cart_viscous,
+            self.cart_coulomb,
+            self.pendulum_viscous,
+            self.pendulum_coulomb,
+        )
         return all(isinstance(c, int | float) and c == 0 for c in coeffs)
 
 
@@ -107,9 +112,7 @@ class CartPendulum:
         _, theta, dx, dtheta = _unpack(s)
         M, m, l = self.cart_mass, self.pendulum_mass, self.rod_length
         return (
-            0.5 * (M + m) * dx**2
-            + m * l * dx * dtheta * _cos(theta)
-            + 0.5 * m * l**2 * dtheta**2
+            0.5 * (M + m) * dx**2 + m * l * dx * dtheta * _cos(theta) + 0.5 * m * l**2 * dtheta**2
         )
 
     def potential_energy(self, s: Any) -> Scalar:
@@ -179,7 +182,9 @@ class CartPendulum:
         s = ca.SX.sym("s", 4)
         force = ca.SX.sym("F")
         rhs = self.rhs(s, force)
-        jac = ca.Function("linearisation", [s, force], [ca.jacobian(rhs, s), ca.jacobian(rhs, force)])
+        jac = ca.Function(
+            "linearisation", [s, force], [ca.jacobian(rhs, s), ca.jacobian(rhs, force)]
+        )
         A, B = jac(np.asarray(s0, dtype=float), force0)
         return np.asarray(A), np.asarray(B)
 

@@ -30,9 +30,7 @@ class Box:
 
     def describe(self) -> str:
         """Human description, e.g. ``box at x -0.05..0.05, y -1..-0.1``."""
-        return (
-            f"box at x {self.x[0]:g}..{self.x[1]:g}, y {self.y[0]:g}..{self.y[1]:g}"
-        )
+        return f"box at x {self.x[0]:g}..{self.x[1]:g}, y {self.y[0]:g}..{self.y[1]:g}"
 
     def point_distance(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """Signed distance [m] of points to the box."""

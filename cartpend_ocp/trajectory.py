@@ -131,8 +131,11 @@ class Trajectory:
             states=states,
             force=self.force * k**2,
             phases=tuple(
-                Phase(p.name, self.t[0] + (p.start - self.t[0]) / k,
-                      self.t[0] + (p.end - self.t[0]) / k)
+                Phase(
+                    p.name,
+                    self.t[0] + (p.start - self.t[0]) / k,
+                    self.t[0] + (p.end - self.t[0]) / k,
+                )
                 for p in self.phases
             ),
             label=self.label,
