@@ -8,14 +8,15 @@ mean rod_length?)``).
 
 from __future__ import annotations
 
-import difflib
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Field,
     ValidationError,
@@ -24,19 +25,26 @@ from pydantic import (
 )
 
 from cartpend_ocp.model import STATE_NAMES, CartPendulum, Friction
-from cartpend_ocp.obstacles import Box, Circle, Obstacle
+from cartpend_ocp.obstacles import Box, Circle, Obstacle, rod_distance
+from cartpend_ocp.problems import ScenarioError, explain, read_yaml_mapping, show
 
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
+NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False, strict=True)]
+WARM_STARTS = ("analytic", "linear")
+"""The named warm starts; any other ``ocp.warm_start`` is the path of a ``trajectory.csv``."""
 
 
-class ScenarioError(ValueError):
-    """Bad scenario input; ``problems`` holds one line per problem."""
+def _as_pair(value: Any) -> Any:
+    """Accept a YAML list of two entries for a ``(min, max)`` or ``(x, y)`` pair."""
+    if isinstance(value, list | tuple):
+        if len(value) != 2:
+            raise ValueError(f"expected a list of 2 numbers, got {len(value)} entries")
+        return tuple(value)
+    raise ValueError(f"expected a list of 2 numbers, got {show(value)}")
 
-    def __init__(self, problems: list[str]):
-        self.problems = problems
-        super().__init__("\n".join(problems))
+
+Pair = Annotated[tuple[FiniteFloat, FiniteFloat], BeforeValidator(_as_pair)]
 
 
 class _Strict(BaseModel):
@@ -90,7 +98,7 @@ class ModelConfig(_Strict):
 class LimitsConfig(_Strict):
     """Rail bounds on the cart centre [m] and the force limit ``|F| <= force`` [N]."""
 
-    rail: tuple[FiniteFloat, FiniteFloat]
+    rail: Pair
     force: PositiveFloat
 
     @field_validator("rail")
@@ -158,8 +166,8 @@ class TaskConfig(_Strict):
 class BoxShape(_Strict):
     """``x: [min, max]``, ``y: [min, max]`` [m]."""
 
-    x: tuple[FiniteFloat, FiniteFloat]
-    y: tuple[FiniteFloat, FiniteFloat]
+    x: Pair
+    y: Pair
 
     @field_validator("x", "y")
     @classmethod
@@ -172,7 +180,7 @@ class BoxShape(_Strict):
 class CircleShape(_Strict):
     """``center: [x, y]`` [m] and ``radius`` [m]."""
 
-    center: tuple[FiniteFloat, FiniteFloat]
+    center: Pair
     radius: PositiveFloat
 
 
@@ -225,18 +233,18 @@ class ObjectiveConfig(_Strict):
 class OcpConfig(_Strict):
     """Transcription settings."""
 
-    intervals: Annotated[int, Field(ge=2, le=5000)] = 100
-    degree: Annotated[int, Field(ge=1, le=9)] = 3
+    intervals: Annotated[int, Field(ge=2, le=5000, strict=True)] = 100
+    degree: Annotated[int, Field(ge=1, le=9, strict=True)] = 3
     collocation: Literal["radau", "legendre"] = "radau"
     objective: ObjectiveConfig = ObjectiveConfig()
-    warm_start: str = "analytic"
+    warm_start: Annotated[str, Field(strict=True, min_length=1)] = "analytic"
     """``analytic``, ``linear``, or the path of a ``trajectory.csv``"""
 
 
 class SolverConfig(_Strict):
     """Ipopt settings; ``ipopt`` holds further options passed through."""
 
-    max_iter: Annotated[int, Field(ge=1)] = 3000
+    max_iter: Annotated[int, Field(ge=1, strict=True)] = 3000
     tol: PositiveFloat = 1.0e-8
     ipopt: dict[str, Any] = Field(default_factory=dict)
 
@@ -245,7 +253,8 @@ class SolverConfig(_Strict):
 class Scenario(_Strict):
     """A whole scenario file, resolved: every default filled in."""
 
-    name: str = "scenario"
+    name: Annotated[str, Field(strict=True)] = "scenario"
+    """the run's name, used as its directory name"""
     model: ModelConfig
     limits: LimitsConfig
     task: TaskConfig
@@ -254,9 +263,16 @@ class Scenario(_Strict):
     ocp: OcpConfig = OcpConfig()
     solver: SolverConfig = SolverConfig()
 
+    @field_validator("name")
+    @classmethod
+    def _directory_name(cls, name: str) -> str:
+        if not name.strip() or name in (".", "..") or any(c in name for c in "/\\\0"):
+            raise ValueError(f"must be usable as a directory name, got {show(name)}")
+        return name
+
     @model_validator(mode="after")
     def _physical(self) -> Scenario:
-        problems = list(_boundary_problems(self))
+        problems = list(_boundary_problems(self.model, self.limits, self.task, self.obstacles))
         if problems:
             raise ValueError("; ".join(problems))
         return self
@@ -270,31 +286,48 @@ class Scenario(_Strict):
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
 
-def _boundary_problems(scenario: Scenario):
-    """Start and goal inside the rail and outside the obstacles."""
-    rail = scenario.limits.rail
-    model = scenario.model.to_model()
+def _boundary_problems(
+    model: ModelConfig | None,
+    limits: LimitsConfig | None,
+    task: TaskConfig | None,
+    obstacles: ObstaclesConfig | None,
+) -> Iterator[str]:
+    """Start and goal inside the rail and clear of the obstacles; a part that is None is skipped."""
+    if task is None:
+        return
     for which in ("start", "goal"):
-        state = getattr(scenario.task, which)
-        if state.x is not None and not rail[0] <= state.x <= rail[1]:
-            yield f"task.{which}.x: {state.x:g} lies outside the rail [{rail[0]:g}, {rail[1]:g}]"
-        if state.x is None or state.theta is None:
-            continue
-        from cartpend_ocp.obstacles import rod_distance
+        state = getattr(task, which)
+        if limits is not None and state.x is not None:
+            low, high = limits.rail
+            if not low <= state.x <= high:
+                yield f"task.{which}.x: {state.x:g} lies outside the rail [{low:g}, {high:g}]"
+        if model is not None and obstacles is not None:
+            yield from _obstacle_problems(f"task.{which}", state, model, obstacles)
 
-        for obstacle in scenario.obstacles.shapes():
-            d = float(rod_distance(obstacle, model.rod_length, [[state.x, state.theta, 0, 0]])[0])
-            if d < scenario.obstacles.clearance:
-                yield (
-                    f"task.{which}: the rod is {d * 1000:.1f} mm from {obstacle.name} "
-                    f"({obstacle.describe()}), less than the clearance "
-                    f"{scenario.obstacles.clearance * 1000:g} mm"
-                )
+
+def _obstacle_problems(
+    where: str, state: StateConfig, model: ModelConfig, obstacles: ObstaclesConfig
+) -> Iterator[str]:
+    if state.x is None or state.theta is None:
+        return
+    for obstacle in obstacles.shapes():
+        s = [[state.x, state.theta, 0.0, 0.0]]
+        d = float(rod_distance(obstacle, model.rod_length, s)[0])
+        if d <= 0:
+            yield f"{where}: the rod passes through {obstacle.name} ({obstacle.describe()})"
+        elif d < obstacles.clearance:
+            yield (
+                f"{where}: the rod is {d * 1000:.1f} mm from {obstacle.name} "
+                f"({obstacle.describe()}), less than the clearance "
+                f"{obstacles.clearance * 1000:g} mm"
+            )
 
 
 # --- loading ----------------------------------------------------------------------------------
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file; the name defaults to the file's stem.
+
+    A relative ``ocp.warm_start`` path is taken relative to the file and stored absolute.
 
     Raises
     ------
@@ -302,73 +335,65 @@ def load_scenario(path: str | Path) -> Scenario:
         With one line per problem: missing or unreadable file, bad YAML, bad keys or values.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError([f"{path}: no such file"]) from None
-    except OSError as err:
-        raise ScenarioError([f"{path}: cannot be read ({err.strerror})"]) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
-        reason = getattr(err, "problem", None) or "not valid YAML"
-        raise ScenarioError([f"{path}: {where}{reason}"]) from None
-    if not isinstance(data, dict):
-        raise ScenarioError([f"{path}: must be a mapping of keys (model, limits, task, ...)"])
+    data = read_yaml_mapping(path)
+    if "sweep" in data:
+        raise ScenarioError(
+            [f"{path}: sweep: holds several runs; run them with 'cartpend-ocp batch {path}'"]
+        )
+    return parse_scenario(prepare_file_data(data, path))
+
+
+def prepare_file_data(data: dict[str, Any], path: Path) -> dict[str, Any]:
+    """Fill in what depends on the file: the default name and the warm-start path."""
+    data = dict(data)
     data.setdefault("name", path.stem)
-    return parse_scenario(data)
+    ocp = data.get("ocp")
+    if isinstance(ocp, dict) and isinstance(ocp.get("warm_start"), str):
+        ocp = dict(ocp)
+        ocp["warm_start"] = _resolve_warm_start(ocp["warm_start"], path.parent)
+        data["ocp"] = ocp
+    return data
+
+
+def _resolve_warm_start(value: str, base: Path) -> str:
+    if value in WARM_STARTS:
+        return value
+    return str((base / Path(value).expanduser()).resolve())
 
 
 def parse_scenario(data: dict[str, Any]) -> Scenario:
-    """Validate a mapping against the schema; raises :class:`ScenarioError`."""
+    """Validate a mapping against the schema; raises :class:`ScenarioError` with every problem."""
     try:
-        return Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(_explain(err)) from None
+        problems = explain(err, Scenario) + _partial_boundary_problems(data)
+        raise ScenarioError(list(dict.fromkeys(problems))) from None
+    _check_warm_start(scenario)
+    return scenario
 
 
-def _explain(err: ValidationError) -> list[str]:
-    lines = []
-    for problem in err.errors(include_url=False):
-        loc = [str(p) for p in problem["loc"]]
-        if not loc:  # a whole-scenario check: its message names its own keys
-            lines.extend(_reason(problem, loc).split("; "))
-            continue
-        lines.append(f"{'.'.join(loc)}: {_reason(problem, loc)}")
-    return list(dict.fromkeys(lines))
+def _check_warm_start(scenario: Scenario) -> None:
+    value = scenario.ocp.warm_start
+    if value not in WARM_STARTS and not Path(value).is_file():
+        raise ScenarioError(
+            [f"ocp.warm_start: {value}: no such file (or use {' or '.join(WARM_STARTS)})"]
+        )
 
 
-def _reason(problem: dict[str, Any], loc: list[str]) -> str:
-    kind = problem["type"]
-    if kind == "extra_forbidden":
-        return "unknown key" + _suggest(loc)
-    if kind == "missing":
-        return "required key is missing"
-    message = problem["msg"]
-    return message.removeprefix("Value error, ").removeprefix("Assertion failed, ")
-
-
-def _suggest(loc: list[str]) -> str:
-    """`` (did you mean KEY?)`` for a misspelt key, from the schema's field names."""
-    model: type[BaseModel] | None = Scenario
-    for part in loc[:-1]:
-        if model is None or part.isdigit():
-            continue
-        field = model.model_fields.get(part)
-        model = _submodel(field.annotation) if field is not None else None
-    if model is None:
-        return ""
-    close = difflib.get_close_matches(loc[-1], list(model.model_fields), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]}?)" if close else ""
-
-
-def _submodel(annotation: Any) -> type[BaseModel] | None:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()):
-        found = _submodel(arg)
-        if found is not None:
-            return found
-    return None
+def _partial_boundary_problems(data: Any) -> list[str]:
+    """The boundary checks on whichever sections are valid on their own."""
+    if not isinstance(data, dict):
+        return []
+    sections = {
+        "model": ModelConfig,
+        "limits": LimitsConfig,
+        "task": TaskConfig,
+        "obstacles": ObstaclesConfig,
+    }
+    parts = {}
+    for key, schema in sections.items():
+        try:
+            parts[key] = schema.model_validate(data.get(key, {}))
+        except ValidationError:
+            parts[key] = None
+    return list(_boundary_problems(**parts))
