@@ -1,0 +1,264 @@
+"""Animation of a trajectory: cart, rod and bob over the rail among the obstacles.
+
+GIFs are written with matplotlib's :class:`~matplotlib.animation.PillowWriter` (no external
+program needed); MP4 only where ffmpeg is installed. Frames are spaced evenly over the
+trajectory, ``ceil(duration / speed * fps) + 1`` of them, so the first shows the start, the last
+the final state, and playback at ``fps`` runs at ``speed`` times real time (to within a frame).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.animation import FFMpegWriter, PillowWriter, writers
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle as CirclePatch
+from matplotlib.patches import FancyArrowPatch, Rectangle
+
+from cartpend_ocp.config import Scenario
+from cartpend_ocp.plots import (
+    RC,
+    bob_path,
+    dense_times,
+    draw_scene,
+    geometry_limits,
+    load_run,
+    new_figure,
+    trajectory_style,
+)
+from cartpend_ocp.trajectory import Trajectory
+
+BOB_COLOR = "#e41a1c"
+"""The bob's colour; used by nothing else in the frame, so tests can find the bob by it."""
+BOB_RADIUS = 0.018
+"""Drawn radius of the bob [m]."""
+CART_SIZE = (0.09, 0.045)
+"""Drawn width and height of the cart [m]."""
+FORCE_COLOR = "#1a9850"
+ARROW_LENGTH = 0.25
+"""Arrow length [m] drawn for a force at the limit."""
+ARROW_HEIGHT = 0.075
+"""Height [m] above the rail at which the force arrow is drawn."""
+
+
+def frame_count(duration: float, speed: float = 1.0, fps: float = 25) -> int:
+    """Number of frames, ``ceil(duration / speed * fps) + 1``."""
+    if speed <= 0 or fps <= 0:
+        raise ValueError(f"speed ({speed:g}) and fps ({fps:g}) must be positive")
+    return math.ceil(duration / speed * fps - 1e-9) + 1
+
+
+def frame_times(trajectory: Trajectory, speed: float = 1.0, fps: float = 25) -> np.ndarray:
+    """Trajectory times [s] shown in the frames, evenly spaced from start to end."""
+    count = frame_count(trajectory.duration, speed, fps)
+    return np.linspace(trajectory.t[0], trajectory.t[-1], count)
+
+
+class Scene:
+    """A figure of the rig that can be moved to any time of a trajectory.
+
+    Parameters
+    ----------
+    scenario : rail, obstacles and the model's rod length.
+    trajectory : the motion shown.
+    others : further trajectories whose bob paths are drawn faintly for comparison.
+    speed : shown in the time stamp when not 1.
+    dpi : resolution; the figure is 9 in wide.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        trajectory: Trajectory,
+        others: Sequence[Trajectory] = (),
+        *,
+        speed: float = 1.0,
+        dpi: float = 100,
+    ):
+        self.scenario = scenario
+        self.trajectory = trajectory
+        self.speed = speed
+        xlim, ylim = geometry_limits(scenario, [trajectory, *others], margin=0.09)
+        aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
+        with mpl.rc_context(RC):
+            self.figure = new_figure(9, 9 * aspect * 0.93 + 1.1, dpi=dpi)
+            self.ax: Axes = self.figure.add_subplot()
+            self._build(xlim, ylim, others)
+            self.figure.tight_layout(rect=(0, 0.5 / self.figure.get_figheight(), 1, 1))
+        self.decimals = 2
+
+    def _build(self, xlim, ylim, others: Sequence[Trajectory]) -> None:
+        ax = self.ax
+        draw_scene(ax, self.scenario, xlim, ylim)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        for index, other in enumerate(others):
+            style = trajectory_style(other, index + 1)
+            path = bob_path(self.scenario, other.state_at(dense_times(other)))
+            ax.plot(
+                *path.T,
+                color=style["color"],
+                linestyle=style["linestyle"],
+                alpha=0.5,
+                linewidth=1.2,
+                label=f"{style['label']} bob path",
+            )
+        style = trajectory_style(self.trajectory)
+        self.trace = ax.plot(
+            [], [], color=style["color"], linewidth=1.8, label=f"{style['label']} bob path so far"
+        )[0]
+        width, height = CART_SIZE
+        self.cart = Rectangle((0, 0), width, height, facecolor="#2b2b2b", zorder=8)
+        ax.add_patch(self.cart)
+        self.rod = ax.plot([], [], color="black", linewidth=2.5, zorder=9)[0]
+        self.bob = CirclePatch(
+            (0, 0), BOB_RADIUS, facecolor=BOB_COLOR, edgecolor=BOB_COLOR, zorder=12, label="bob"
+        )
+        ax.add_patch(self.bob)
+        self.arrow = FancyArrowPatch(
+            (0, 0),
+            (0, 0),
+            arrowstyle="-|>",
+            mutation_scale=18,
+            color=FORCE_COLOR,
+            linewidth=2.5,
+            zorder=10,
+        )
+        ax.add_patch(self.arrow)
+        self.force_text = ax.text(
+            0, 0, "", color=FORCE_COLOR, ha="center", va="bottom", fontsize=10, zorder=10
+        )
+        self.stamp = ax.text(
+            0.01,
+            0.97,
+            "",
+            transform=ax.transAxes,
+            ha="left",
+            va="top",
+            fontsize=12,
+            family="monospace",
+            zorder=11,
+        )
+        self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=9)
+        ax.set_title(f"{self.scenario.name}: {style['label']} trajectory")
+
+    def show(self, time: float) -> None:
+        """Move the cart, rod, bob, trace, force arrow and time stamp to ``time`` [s]."""
+        trajectory = self.trajectory
+        state = trajectory.state_at(time)[0]
+        x = state[0]
+        bob = bob_path(self.scenario, state[None, :])[0]
+        width, height = CART_SIZE
+        self.cart.set_xy((x - width / 2, -height / 2))
+        self.rod.set_data([x, bob[0]], [0, bob[1]])
+        self.bob.set_center(tuple(bob))
+        past = np.append(trajectory.t[trajectory.t < time], time)
+        self.trace.set_data(*bob_path(self.scenario, trajectory.state_at(past)).T)
+        self._show_force(x, float(trajectory.force_at(time)))
+        elapsed = time - trajectory.t[0]
+        suffix = "" if self.speed == 1 else f"  (speed ×{self.speed:g})"
+        self.stamp.set_text(
+            f"t = {elapsed:.{self.decimals}f} s / {trajectory.duration:.2f} s{suffix}"
+        )
+
+    def _show_force(self, x: float, force: float) -> None:
+        length = ARROW_LENGTH * force / self.scenario.limits.force
+        self.arrow.set_positions((x, ARROW_HEIGHT), (x + length, ARROW_HEIGHT))
+        self.arrow.set_visible(abs(length) > 0.2 * CART_SIZE[0])
+        self.force_text.set_position((x + length / 2, ARROW_HEIGHT + 0.012))
+        self.force_text.set_text(f"F = {force:+.1f} N")
+
+    def render(self, time: float) -> np.ndarray:
+        """The frame at ``time`` as an RGBA array (rows from the top), at the figure's dpi."""
+        self.show(time)
+        canvas = self.figure.canvas
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba()).copy()
+
+
+def animate(
+    scenario: Scenario,
+    trajectory: Trajectory,
+    path: str | Path,
+    *,
+    speed: float = 1.0,
+    fps: float = 25,
+    others: Sequence[Trajectory] = (),
+    dpi: float = 100,
+) -> Path:
+    """Write an animation of ``trajectory`` to ``path`` (``.gif``, or ``.mp4`` with ffmpeg).
+
+    Parameters
+    ----------
+    scenario : rail, obstacles, model.
+    trajectory : the motion shown.
+    path : output file; its suffix picks the format. Written atomically.
+    speed : playback speed relative to real time (0.5 is half speed).
+    fps : frames per second of playback.
+    others : trajectories whose bob paths are drawn faintly for comparison.
+    dpi : resolution (the figure is 9 in wide).
+
+    Returns
+    -------
+    The path written; it holds :func:`frame_count` frames.
+    """
+    path = Path(path)
+    writer = _writer(path.suffix.lower(), fps)
+    times = frame_times(trajectory, speed, fps)
+    scene = Scene(scenario, trajectory, others, speed=speed, dpi=dpi)
+    scene.decimals = _decimals(times)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    with writer.saving(scene.figure, str(partial), dpi):
+        for time in times:
+            scene.show(float(time))
+            writer.grab_frame()
+    os.replace(partial, path)
+    return path
+
+
+def animate_run(
+    run_dir: str | Path, *, speed: float = 1.0, fps: float = 25, fmt: str = "gif"
+) -> Path:
+    """Animate a run directory's optimal trajectory (the analytic one faintly behind it).
+
+    Falls back to the analytic trajectory where no optimal one was written. Writes
+    ``RUN_DIR/plots/animation.<fmt>`` and returns its path.
+    """
+    run = load_run(run_dir)
+    if not run.trajectories:
+        raise FileNotFoundError(f"{run.path}: neither trajectory.csv nor analytic.csv")
+    shown, *others = run.trajectories
+    target = run.path / "plots" / f"animation.{fmt}"
+    return animate(run.scenario, shown, target, speed=speed, fps=fps, others=others)
+
+
+def ffmpeg_available() -> bool:
+    """True where matplotlib finds an ffmpeg executable."""
+    return writers.is_available("ffmpeg")
+
+
+def _writer(suffix: str, fps: float):
+    if suffix == ".gif":
+        return PillowWriter(fps=fps)
+    if suffix == ".mp4":
+        if not ffmpeg_available():
+            raise RuntimeError("mp4 needs ffmpeg, which is not installed; use --format gif")
+        return FFMpegWriter(fps=fps)
+    raise ValueError(f"unknown animation format '{suffix}': use .gif or .mp4")
+
+
+def _decimals(times: np.ndarray) -> int:
+    """Decimals of the time stamp that tell consecutive frames apart.
+
+    Pillow merges identical consecutive GIF frames, so every frame must differ somewhere.
+    """
+    if times.size < 2:
+        return 2
+    step = float(times[1] - times[0])
+    return max(2, math.ceil(-math.log10(step) - 1e-12))

@@ -1,0 +1,499 @@
+"""Pictures of trajectories and run directories: time series, geometry, phase portrait.
+
+Every figure is built with matplotlib's object API (:class:`~matplotlib.figure.Figure` on an
+Agg canvas), never pyplot, so the library changes no global state. The same functions serve the
+command line (:func:`plot_run` on a run directory), the notebooks and CI.
+
+Colours are fixed by label: the optimal trajectory blue and solid, the analytic one orange and
+dashed, anything else from the default cycle.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle as CirclePatch
+from matplotlib.patches import FancyBboxPatch, Rectangle
+from matplotlib.ticker import FuncFormatter, MultipleLocator
+
+from cartpend_ocp.config import Scenario, load_scenario
+from cartpend_ocp.model import FORCE_LABEL, STATE_LABELS
+from cartpend_ocp.obstacles import Box, Circle, Obstacle, rod_distance
+from cartpend_ocp.trajectory import Phase, Trajectory
+
+RC = {
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+}
+"""Matplotlib settings applied (in a context, not globally) while a figure is built."""
+
+STYLES: dict[str, dict[str, Any]] = {
+    "optimal": {"color": "#1f5fbf", "linestyle": "-", "linewidth": 2.0},
+    "analytic": {"color": "#e07b00", "linestyle": "--", "linewidth": 2.0},
+}
+"""Line styles by trajectory label; other labels take the default colour cycle."""
+
+OBSTACLE_FACE = "#8c8c8c"
+OBSTACLE_EDGE = "#404040"
+LIMIT_COLOR = "#b2182b"
+RAIL_COLOR = "#505050"
+
+
+def trajectory_style(trajectory: Trajectory, index: int = 0) -> dict[str, Any]:
+    """Line keywords (colour, style, width, label) for a trajectory."""
+    style = STYLES.get(trajectory.label)
+    if style is None:
+        cycle = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
+        style = {"color": cycle[(index + 2) % len(cycle)], "linestyle": "-", "linewidth": 1.8}
+    return {**style, "label": trajectory.label or f"trajectory {index + 1}"}
+
+
+def new_figure(width: float, height: float, dpi: float = 100) -> Figure:
+    """A figure on its own Agg canvas (no pyplot), sized to whole pixels."""
+    figure = Figure(figsize=(round(width * dpi) / dpi, round(height * dpi) / dpi), dpi=dpi)
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def save(figure: Figure, path: str | Path | None) -> Figure:
+    """Write ``figure`` to ``path`` (parents created) unless ``path`` is None."""
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        figure.savefig(path)
+    return figure
+
+
+# --- time series ------------------------------------------------------------------------------
+def plot_time_series(
+    scenario: Scenario, trajectories: Sequence[Trajectory], path: str | Path | None = None
+) -> Figure:
+    """States, force and rod clearance against time, trajectories overlaid.
+
+    Parameters
+    ----------
+    scenario : the scenario (limits, obstacles, model).
+    trajectories : drawn in order; phase boundaries are marked for those that carry phases.
+    path : PNG to write, or None.
+
+    Returns
+    -------
+    The figure: a 3 x 2 grid of x, theta, dx, dtheta, F and the least rod clearance [mm]
+    against time [s], with the rail, force and clearance limits drawn.
+    """
+    with mpl.rc_context(RC):
+        figure = new_figure(12, 9.5)
+        axes = figure.subplots(3, 2, sharex=True).ravel()
+        for index, trajectory in enumerate(trajectories):
+            _draw_series(axes, scenario, trajectory, trajectory_style(trajectory, index))
+        _draw_limits(axes, scenario)
+        for index, trajectory in enumerate(trajectories):
+            _mark_phases(axes, trajectory, trajectory_style(trajectory, index)["color"])
+        _label_series(axes, scenario)
+        figure.suptitle(f"{scenario.name}: states and force against time")
+        handles, labels = _unique_legend(axes)
+        figure.legend(handles, labels, loc="lower center", ncol=min(len(labels), 5))
+        figure.tight_layout(rect=(0, 0.045, 1, 1))
+        return save(figure, path)
+
+
+def dense_times(trajectory: Trajectory, count: int = 600) -> np.ndarray:
+    """``count`` equally spaced times over the trajectory, its nodes included."""
+    return np.union1d(np.linspace(trajectory.t[0], trajectory.t[-1], count), trajectory.t)
+
+
+def least_clearance(scenario: Scenario, states: np.ndarray) -> np.ndarray:
+    """Least signed distance [m] from the rod to any obstacle for states (K, 4)."""
+    shapes = scenario.obstacles.shapes()
+    length = scenario.model.rod_length
+    if not shapes:
+        return np.full(len(states), np.inf)
+    return np.min([rod_distance(shape, length, states) for shape in shapes], axis=0)
+
+
+def _draw_series(axes: np.ndarray, scenario: Scenario, trajectory: Trajectory, style) -> None:
+    t = dense_times(trajectory)
+    states = trajectory.state_at(t)
+    for column in range(4):
+        axes[column].plot(t, states[:, column], **style)
+    axes[4].step(trajectory.t, trajectory.force, where="post", **style)
+    if scenario.obstacles.items:
+        axes[5].plot(t, 1000 * least_clearance(scenario, states), **style)
+
+
+def _draw_limits(axes: np.ndarray, scenario: Scenario) -> None:
+    limit = {"color": LIMIT_COLOR, "linestyle": ":", "linewidth": 1.6, "label": "limits"}
+    for bound in scenario.limits.rail:
+        axes[0].axhline(bound, **limit)
+    for sign in (-1, 1):
+        axes[4].axhline(sign * scenario.limits.force, **limit)
+    if scenario.obstacles.items:
+        axes[5].axhline(1000 * scenario.obstacles.clearance, **limit)
+        axes[5].axhline(0.0, color="black", linewidth=0.8)
+    for which in ("start", "goal"):
+        theta = getattr(scenario.task, which).theta
+        if theta is not None:
+            axes[1].axhline(theta, color="0.5", linewidth=0.8)
+
+
+def _mark_phases(axes: np.ndarray, trajectory: Trajectory, color: str) -> None:
+    if not trajectory.phases:
+        return
+    boundaries = sorted({p.start for p in trajectory.phases} | {p.end for p in trajectory.phases})
+    inner = [b for b in boundaries if trajectory.t[0] < b < trajectory.t[-1]]
+    for ax in axes:
+        for boundary in inner:
+            ax.axvline(
+                boundary,
+                color=color,
+                linestyle="-.",
+                linewidth=1.0,
+                alpha=0.8,
+                label=f"{trajectory.label} phase boundaries",
+            )
+    for ax in axes[:2]:
+        for phase in trajectory.phases:
+            ax.text(
+                (phase.start + phase.end) / 2,
+                1.01,
+                phase.name,
+                color=color,
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="bottom",
+                fontsize=10,
+            )
+
+
+def _label_series(axes: np.ndarray, scenario: Scenario) -> None:
+    for ax, label in zip(axes[:4], STATE_LABELS, strict=True):
+        ax.set_ylabel(label)
+    axes[4].set_ylabel(FORCE_LABEL)
+    axes[5].set_ylabel("least rod clearance [mm]")
+    if not scenario.obstacles.items:
+        axes[5].set_visible(False)
+    _pi_ticks(axes[1])
+    for ax in axes[4:]:
+        ax.set_xlabel("time t [s]")
+        ax.xaxis.set_tick_params(labelbottom=True)
+
+
+def _pi_ticks(ax: Axes) -> None:
+    """Angle ticks at multiples of pi/4, labelled as such."""
+    ax.yaxis.set_major_locator(MultipleLocator(math.pi / 4))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: _pi_label(v)))
+
+
+def _pi_label(value: float) -> str:
+    quarters = round(value / (math.pi / 4))
+    if quarters == 0:
+        return "0"
+    num, den = quarters, 4
+    while num % 2 == 0 and den > 1:
+        num, den = num // 2, den // 2
+    head = {1: "π", -1: "-π"}.get(num, f"{num}π")
+    return head if den == 1 else f"{head}/{den}"
+
+
+def _unique_legend(axes: Sequence[Axes]) -> tuple[list, list[str]]:
+    seen: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(label, handle)
+    return list(seen.values()), list(seen)
+
+
+# --- geometry ---------------------------------------------------------------------------------
+def plot_geometry(
+    scenario: Scenario,
+    trajectories: Sequence[Trajectory],
+    path: str | Path | None = None,
+    *,
+    snapshots: int = 13,
+) -> Figure:
+    """The pendulum's plane: rail, obstacles, clearance zones, rod snapshots and bob paths.
+
+    Parameters
+    ----------
+    scenario : the scenario.
+    trajectories : one panel each, showing its rod at ``snapshots`` equally spaced times
+        (light to dark as time goes on) over the bob paths of all trajectories.
+    path : PNG to write, or None.
+    """
+    panels = max(len(trajectories), 1)
+    xlim, ylim = geometry_limits(scenario, trajectories)
+    aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
+    with mpl.rc_context(RC):
+        figure = new_figure(11, 1.3 + panels * (9.6 * aspect + 0.6))
+        axes = figure.subplots(panels, 1, sharex=True, squeeze=False).ravel()
+        for index, ax in enumerate(axes):
+            draw_scene(ax, scenario, xlim, ylim)
+            for other, trajectory in enumerate(trajectories):
+                style = trajectory_style(trajectory, other)
+                _draw_bob_path(ax, scenario, trajectory, style, faint=other != index)
+            if index < len(trajectories):
+                trajectory = trajectories[index]
+                _draw_snapshots(
+                    ax, scenario, trajectory, trajectory_style(trajectory, index), snapshots
+                )
+                ax.set_title(_geometry_title(trajectory))
+            ax.set_ylabel("y [m]")
+        axes[-1].set_xlabel("x [m]")
+        figure.suptitle(f"{scenario.name}: rod and bob in the x-y plane")
+        handles, labels = _unique_legend(axes)
+        figure.legend(handles, labels, loc="lower center", ncol=4)
+        figure.tight_layout(rect=(0, 0.9 / figure.get_figheight(), 1, 1))
+        return save(figure, path)
+
+
+def geometry_limits(
+    scenario: Scenario, trajectories: Sequence[Trajectory], margin: float = 0.06
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Axis limits [m] holding the rail, the rod's reach and every cart position."""
+    length = scenario.model.rod_length
+    xs = [*scenario.limits.rail]
+    for trajectory in trajectories:
+        xs.extend([trajectory.states[:, 0].min(), trajectory.states[:, 0].max()])
+    reach = length + margin
+    return (min(xs) - reach, max(xs) + reach), (-reach, reach)
+
+
+def draw_scene(ax: Axes, scenario: Scenario, xlim, ylim) -> None:
+    """Rail, obstacles (filled) and their clearance zones (dashed outlines) on ``ax``."""
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal")
+    clearance = scenario.obstacles.clearance
+    for index, shape in enumerate(scenario.obstacles.shapes()):
+        first = index == 0
+        ax.add_patch(_obstacle_patch(shape, 0.0, label="obstacles" if first else None))
+        if clearance > 0:
+            ax.add_patch(
+                _obstacle_patch(shape, clearance, label="clearance zone" if first else None)
+            )
+    low, high = scenario.limits.rail
+    ax.plot(
+        [low, high],
+        [0, 0],
+        color=RAIL_COLOR,
+        linewidth=4,
+        solid_capstyle="butt",
+        label="rail (cart-centre limits)",
+        zorder=2,
+    )
+    ax.plot(
+        [low, high],
+        [0, 0],
+        linestyle="none",
+        marker="|",
+        markersize=16,
+        markeredgewidth=2.5,
+        color=RAIL_COLOR,
+        zorder=2,
+    )
+
+
+def _obstacle_patch(shape: Obstacle, pad: float, label: str | None):
+    """A filled obstacle (pad 0) or its clearance zone outline (the shape grown by pad)."""
+    if pad == 0:
+        style = {
+            "facecolor": OBSTACLE_FACE,
+            "edgecolor": OBSTACLE_EDGE,
+            "linewidth": 1.2,
+            "zorder": 1,
+        }
+    else:
+        style = {
+            "facecolor": "none",
+            "edgecolor": OBSTACLE_EDGE,
+            "linestyle": "--",
+            "linewidth": 1.0,
+            "zorder": 1,
+        }
+    if isinstance(shape, Circle):
+        return CirclePatch(shape.center, shape.radius + pad, label=label, **style)
+    assert isinstance(shape, Box)
+    (x0, x1), (y0, y1) = shape.x, shape.y
+    if pad == 0:
+        return Rectangle((x0, y0), x1 - x0, y1 - y0, label=label, **style)
+    boxstyle = f"round,pad={pad},rounding_size={pad}"
+    return FancyBboxPatch((x0, y0), x1 - x0, y1 - y0, boxstyle=boxstyle, label=label, **style)
+
+
+def bob_path(scenario: Scenario, states: np.ndarray) -> np.ndarray:
+    """Bob positions (K, 2) [m] for states (K, 4)."""
+    return np.column_stack(scenario.model.to_model().bob_position(states))
+
+
+def _draw_bob_path(ax: Axes, scenario, trajectory: Trajectory, style, faint: bool) -> None:
+    bob = bob_path(scenario, trajectory.state_at(dense_times(trajectory)))
+    label = f"{style['label']} bob path"
+    if faint:
+        ax.plot(
+            *bob.T,
+            color=style["color"],
+            linestyle=style["linestyle"],
+            linewidth=1.2,
+            alpha=0.45,
+            label=label,
+            zorder=3,
+        )
+    else:
+        ax.plot(*bob.T, **{**style, "label": label}, zorder=4)
+
+
+def _draw_snapshots(ax: Axes, scenario, trajectory: Trajectory, style, count: int) -> None:
+    times = np.linspace(trajectory.t[0], trajectory.t[-1], count)
+    states = trajectory.state_at(times)
+    bob = bob_path(scenario, states)
+    for k, (state, end) in enumerate(zip(states, bob, strict=True)):
+        alpha = 0.25 + 0.75 * k / max(count - 1, 1)
+        ax.plot(
+            [state[0], end[0]],
+            [0, end[1]],
+            color=style["color"],
+            alpha=alpha,
+            linewidth=1.6,
+            zorder=5,
+            label=f"{style['label']} rod" if k == count - 1 else None,
+        )
+        ax.plot(*end, "o", color=style["color"], alpha=alpha, markersize=6, zorder=6)
+        ax.plot(state[0], 0, "s", color="black", alpha=alpha, markersize=4, zorder=6)
+    ax.plot(
+        *bob[0],
+        "o",
+        markerfacecolor="white",
+        markeredgecolor="black",
+        markersize=9,
+        zorder=7,
+        label="start",
+    )
+    ax.plot(*bob[-1], "*", color="black", markersize=13, zorder=7, label="end")
+
+
+def _geometry_title(trajectory: Trajectory) -> str:
+    peak = np.max(np.abs(trajectory.force))
+    return f"{trajectory.label}: T = {trajectory.duration:.2f} s, peak |F| = {peak:.1f} N"
+
+
+# --- phase portrait ---------------------------------------------------------------------------
+def plot_phase(
+    scenario: Scenario,
+    trajectories: Sequence[Trajectory],
+    path: str | Path | None = None,
+    *,
+    force: float | None = None,
+) -> Figure:
+    """The (theta, dtheta) phase portrait with the trajectories overlaid (seed Fig. 2.3).
+
+    Parameters
+    ----------
+    scenario : the scenario (its model).
+    trajectories : overlaid on the portrait.
+    path : PNG to write, or None.
+    force : the constant force [N] of the portrait's vector field; by default the force of
+        the first 'raise' phase found among the trajectories (seed Fig. 2.3), else 0.
+    """
+    from cartpend_ocp.portrait import plot_portrait
+
+    if force is None:
+        force = raise_force_of(trajectories)
+    with mpl.rc_context(RC):
+        figure = plot_portrait(scenario.model.to_model(), force, trajectories=tuple(trajectories))
+        return save(figure, path)
+
+
+def raise_force_of(trajectories: Sequence[Trajectory]) -> float:
+    """The force [N] held during the first trajectory's 'raise' phase, else 0."""
+    for trajectory in trajectories:
+        for phase in trajectory.phases:
+            if phase.name == "raise":
+                return float(trajectory.force_at(0.5 * (phase.start + phase.end)))
+    return 0.0
+
+
+# --- run directories --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Run:
+    """The contents of a run directory (``CONTRACT.md`` §3); absent parts are None/empty."""
+
+    path: Path
+    scenario: Scenario
+    optimal: Trajectory | None = None
+    analytic: Trajectory | None = None
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def trajectories(self) -> tuple[Trajectory, ...]:
+        """The optimal and the analytic trajectory, those present."""
+        return tuple(t for t in (self.optimal, self.analytic) if t is not None)
+
+
+def load_run(run_dir: str | Path) -> Run:
+    """Read a run directory: config, trajectories (labelled), summary, analytic phases."""
+    run_dir = Path(run_dir)
+    scenario = load_scenario(run_dir / "config.yaml")
+    summary_file = run_dir / "summary.json"
+    summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
+    optimal = _read_trajectory(run_dir / "trajectory.csv", "optimal")
+    analytic = _read_trajectory(run_dir / "analytic.csv", "analytic")
+    if analytic is not None:
+        analytic = _with_phases(analytic, scenario, summary)
+    return Run(run_dir, scenario, optimal, analytic, summary)
+
+
+def plot_run(run_dir: str | Path) -> list[Path]:
+    """Write ``plots/time_series.png``, ``plots/geometry.png``, ``plots/phase.png``.
+
+    Returns
+    -------
+    The paths written, in that order.
+    """
+    run = load_run(run_dir)
+    plots = run.path / "plots"
+    written = []
+    for name, plot in (
+        ("time_series", plot_time_series),
+        ("geometry", plot_geometry),
+        ("phase", plot_phase),
+    ):
+        target = plots / f"{name}.png"
+        plot(run.scenario, run.trajectories, target)
+        written.append(target)
+    return written
+
+
+def _read_trajectory(path: Path, label: str) -> Trajectory | None:
+    return Trajectory.read_csv(path, label=label) if path.exists() else None
+
+
+def _with_phases(analytic: Trajectory, scenario: Scenario, summary: dict) -> Trajectory:
+    """The analytic trajectory with its phases: from summary.json, else recomputed."""
+    stored = summary.get("analytic", {}).get("phases")
+    if stored:
+        phases = tuple(Phase(p["name"], float(p["start"]), float(p["end"])) for p in stored)
+    else:
+        phases = _recompute_phases(scenario)
+    return Trajectory(analytic.t, analytic.states, analytic.force, phases, analytic.label)
+
+
+def _recompute_phases(scenario: Scenario) -> tuple[Phase, ...]:
+    try:
+        from cartpend_ocp.analytic import analytic_trajectory
+    except ImportError:
+        return ()
+    return analytic_trajectory(scenario).trajectory.phases

@@ -1,0 +1,146 @@
+"""Static pictures: real PNGs of the expected size, with the expected things drawn in them."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+from pictures_support import (
+    assert_real_image,
+    colour_fraction,
+    course,
+    image_array,
+    smooth_move,
+    synthetic_run,
+)
+
+from cartpend_ocp import plots
+
+HAS_PORTRAIT = importlib.util.find_spec("cartpend_ocp.portrait") is not None
+needs_portrait = pytest.mark.skipif(not HAS_PORTRAIT, reason="cartpend_ocp.portrait not there")
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return course()
+
+
+@pytest.fixture(scope="module")
+def pair(scenario):
+    optimal = smooth_move(scenario, duration=1.6, lift=1.5, label="optimal")
+    analytic = smooth_move(scenario, duration=2.4, lift=1.35, label="analytic", phases=True)
+    return optimal, analytic
+
+
+def test_time_series_png_size_and_colours(tmp_path, scenario, pair):
+    path = tmp_path / "ts.png"
+    plots.plot_time_series(scenario, pair, path)
+    assert_real_image(path, size=(1200, 950))
+    pixels = image_array(path)
+    for label in ("optimal", "analytic"):
+        assert colour_fraction(pixels, plots.STYLES[label]["color"]) > 0.001, label
+    assert colour_fraction(pixels, plots.LIMIT_COLOR) > 0.0005
+
+
+def test_time_series_draws_limits_and_phase_boundaries(scenario, pair):
+    figure = plots.plot_time_series(scenario, pair)
+    x_axes, force_axes = figure.axes[0], figure.axes[4]
+    assert _horizontal_levels(x_axes) >= set(scenario.limits.rail)
+    limit = scenario.limits.force
+    assert _horizontal_levels(force_axes) >= {-limit, limit}
+    boundaries = {p.end for p in pair[1].phases[:-1]}
+    assert _vertical_levels(x_axes) >= boundaries
+    assert {t.get_text() for t in x_axes.texts} >= {"raise", "carry", "lower"}
+    labels = [t.get_text() for t in figure.legends[0].get_texts()]
+    assert labels[:2] == ["optimal", "analytic"]
+
+
+def test_time_series_axes_carry_units(scenario, pair):
+    figure = plots.plot_time_series(scenario, pair)
+    for ax in figure.axes:
+        if ax.get_visible():
+            assert "[" in ax.get_ylabel() and "]" in ax.get_ylabel()
+    assert figure.axes[-1].get_xlabel() == "time t [s]"
+
+
+def test_geometry_png_shows_obstacles_and_both_paths(tmp_path, scenario, pair):
+    path = tmp_path / "geometry.png"
+    figure = plots.plot_geometry(scenario, pair, path)
+    width, height = (figure.get_size_inches() * figure.dpi).round().astype(int)
+    assert_real_image(path, size=(width, height))
+    pixels = image_array(path)
+    assert colour_fraction(pixels, plots.OBSTACLE_FACE, tolerance=8) > 0.01
+    for label in ("optimal", "analytic"):
+        assert colour_fraction(pixels, plots.STYLES[label]["color"]) > 0.001, label
+
+
+def test_geometry_bob_path_lines_end_where_the_trajectory_ends(scenario, pair):
+    figure = plots.plot_geometry(scenario, pair)
+    ax = figure.axes[0]
+    path_line = next(line for line in ax.get_lines() if line.get_label() == "optimal bob path")
+    model = scenario.model.to_model()
+    end = np.array(model.bob_position(pair[0].final))
+    assert np.allclose(path_line.get_xydata()[-1], end, atol=1e-9)
+
+
+def test_geometry_limits_hold_the_rail_and_the_reach(scenario, pair):
+    (x0, x1), (y0, y1) = plots.geometry_limits(scenario, pair)
+    length = scenario.model.rod_length
+    assert x0 < scenario.limits.rail[0] - length and x1 > scenario.limits.rail[1] + length
+    assert y0 < -length and y1 > length
+
+
+def test_pi_labels():
+    assert [plots._pi_label(k * np.pi / 4) for k in (0, 2, 3, 4, -4)] == [
+        "0",
+        "π/2",
+        "3π/4",
+        "π",
+        "-π",
+    ]
+
+
+@needs_portrait
+def test_phase_png(tmp_path, scenario, pair):
+    path = tmp_path / "phase.png"
+    plots.plot_phase(scenario, pair, path)
+    assert_real_image(path)
+    pixels = image_array(path)
+    for label in ("optimal", "analytic"):
+        assert colour_fraction(pixels, plots.STYLES[label]["color"], tolerance=40) > 5e-4, label
+
+
+@needs_portrait
+def test_plot_run_writes_the_three_pngs(tmp_path):
+    run_dir = synthetic_run(tmp_path / "run")
+    written = plots.plot_run(run_dir)
+    assert [p.name for p in written] == ["time_series.png", "geometry.png", "phase.png"]
+    for path in written:
+        assert path.parent == run_dir / "plots"
+        assert_real_image(path)
+
+
+def test_load_run_restores_phases_and_labels(tmp_path):
+    run = plots.load_run(synthetic_run(tmp_path / "run"))
+    assert run.optimal.label == "optimal" and run.analytic.label == "analytic"
+    assert [p.name for p in run.analytic.phases] == ["raise", "carry", "lower"]
+    assert plots.raise_force_of(run.trajectories) == pytest.approx(
+        float(run.analytic.force_at(run.analytic.phases[0].end / 2))
+    )
+
+
+def _horizontal_levels(ax) -> set[float]:
+    return {
+        float(line.get_ydata()[0])
+        for line in ax.get_lines()
+        if len(set(line.get_ydata())) == 1 and len(line.get_ydata()) == 2
+    }
+
+
+def _vertical_levels(ax) -> set[float]:
+    return {
+        float(line.get_xdata()[0])
+        for line in ax.get_lines()
+        if len(set(line.get_xdata())) == 1 and len(line.get_xdata()) == 2
+    }
