@@ -22,6 +22,11 @@ class ScenarioError(ValueError):
         super().__init__("\n".join(problems))
 
 
+def in_file(path: Path, line: str) -> str:
+    """``line`` prefixed with the file it is about, unless it names it already."""
+    return line if line.startswith(str(path)) else f"{path}: {line}"
+
+
 def read_yaml_mapping(path: Path) -> dict[str, Any]:
     """The YAML mapping in ``path``; duplicate keys are refused.
 

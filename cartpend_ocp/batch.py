@@ -1,0 +1,353 @@
+"""Batches: many runs, each solved in its own worker process, here or on a Dask cluster.
+
+:func:`run_batch` skips the runs already complete in the output folder (same resolved
+config), solves the others at most ``workers`` at a time (each in a fresh process, see
+:mod:`cartpend_ocp.isolate`), commits every run directory as it finishes, and writes
+``summary.csv`` over all the batch's runs at the end, also when interrupted. One run's
+exception, crash, kill or timeout fails that run only, and is recorded in its directory.
+With ``scheduler`` the same runs go to a Dask distributed cluster instead.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import pickle
+import secrets
+import shutil
+import sys
+import tempfile
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cartpend_ocp.config import Scenario
+from cartpend_ocp.isolate import IsolatedRun, Task, run_isolated
+from cartpend_ocp.rundir import (
+    SolveFn,
+    clean_stale,
+    commit,
+    discard,
+    pack,
+    read_config,
+    read_summary,
+    safe_name,
+    stage_dir,
+    unpack,
+    write_failure,
+)
+from cartpend_ocp.sweep import Run
+
+CSV_FIGURES = (
+    "status",
+    "final_time",
+    "objective",
+    "max_abs_force",
+    "min_clearance",
+    "iterations",
+    "solve_seconds",
+)
+"""Columns of ``summary.csv`` from each run's ``summary.json``, after the name and swept keys;
+then ``seconds`` (the run's wall time) and ``message``."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A run of the batch, finished now or found complete (``skipped``)."""
+
+    run: Run
+    path: Path
+    summary: dict[str, Any] = field(repr=False)
+    skipped: bool = False
+
+    @property
+    def status(self) -> str:
+        """The run's status (``solved``, ``infeasible``, ``max_iter``, ``failed``)."""
+        return str(self.summary.get("status", "failed"))
+
+
+@dataclass
+class BatchResult:
+    """Every outcome of the batch, the summary table, and whether it was interrupted."""
+
+    outcomes: list[Outcome]
+    summary_csv: Path
+    total: int
+    interrupted: bool = False
+
+    @property
+    def all_solved(self) -> bool:
+        """True when every run of the batch is complete and solved."""
+        done = len(self.outcomes) == self.total
+        return done and all(o.status == "solved" for o in self.outcomes)
+
+    def count(self, status: str) -> int:
+        """How many outcomes have ``status``."""
+        return sum(o.status == status for o in self.outcomes)
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def run_batch(
+    runs: Sequence[Run | Scenario],
+    out: str | Path,
+    workers: int | None = None,
+    *,
+    solve_fn: SolveFn | None = None,
+    timeout: float | None = None,
+    plots: bool = True,
+    retry_failed: bool = False,
+    scheduler: str | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+    on_outcome: Callable[[Outcome], None] | None = None,
+) -> BatchResult:
+    """Solve every run not yet complete in ``out``; write ``out/summary.csv``.
+
+    Parameters
+    ----------
+    runs : the runs (or bare scenarios, named after themselves); names must be unique.
+    out : the output folder; run ``r`` goes to ``out/<r.name>``.
+    workers : runs solved at once (default: the machine's cores); ignored with ``scheduler``.
+    solve_fn : the solver, a picklable module-level function (default
+        :func:`cartpend_ocp.optimise.solve_scenario`).
+    timeout : wall-clock limit of one run [s]; an overrun is killed and recorded as failed.
+    plots : draw each run's ``plots/``.
+    retry_failed : solve again the complete runs that did not end ``solved``.
+    scheduler : address of a Dask scheduler (``tcp://host:port``) to run on instead.
+    on_start : called once planned, with the number of runs to solve and already complete.
+    on_outcome : called with each outcome (the skipped ones first) as it is known.
+    """
+    out = Path(out)
+    runs = [r if isinstance(r, Run) else Run(safe_name(r.name), r) for r in runs]
+    client = connect(scheduler) if scheduler else None  # before anything is written
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        clean_stale(out)
+        report = _Collector(on_outcome)
+        todo = [run for run in runs if not report.known(_complete(run, out, retry_failed))]
+        if on_start is not None:
+            on_start(len(todo), len(runs) - len(todo))
+        tasks = _Tasks(solve_fn, plots)
+        interrupted = _execute(todo, out, client, workers, tasks, timeout, report)
+    finally:
+        if client is not None:
+            client.close()
+    table = write_summary_csv(runs, out)
+    return BatchResult(report.outcomes, table, len(runs), interrupted)
+
+
+def _execute(todo, out, client, workers, tasks, timeout, report) -> bool:
+    """Solve ``todo``; True when interrupted (Ctrl-C or SIGTERM)."""
+    try:
+        if client is not None:
+            _run_dask(todo, out, client, tasks, timeout, report)
+        else:
+            _run_local(todo, out, workers or default_workers(), tasks, timeout, report)
+    except KeyboardInterrupt:
+        return True
+    return False
+
+
+# --- planning ------------------------------------------------------------------------------------
+def _complete(run: Run, out: Path, retry_failed: bool) -> Outcome | None:
+    """The run's outcome if ``out`` already holds it for the same resolved config."""
+    path = out / run.name
+    summary = read_summary(path)
+    if summary is None or read_config(path) != run.scenario.to_dict():
+        return None
+    if retry_failed and summary.get("status") != "solved":
+        return None
+    return Outcome(run, path, summary, skipped=True)
+
+
+class _Collector:
+    def __init__(self, on_outcome: Callable[[Outcome], None] | None):
+        self.outcomes: list[Outcome] = []
+        self.on_outcome = on_outcome
+
+    def known(self, outcome: Outcome | None) -> bool:
+        if outcome is not None:
+            self(outcome)
+        return outcome is not None
+
+    def __call__(self, outcome: Outcome) -> None:
+        self.outcomes.append(outcome)
+        if self.on_outcome is not None:
+            self.on_outcome(outcome)
+
+
+@dataclass(frozen=True)
+class _Tasks:
+    solve_fn: SolveFn | None
+    plots: bool
+
+    def __call__(self, run: Run) -> Task:
+        extra = {"sweep": run.swept, "source": str(run.source) if run.source else None}
+        return Task.of(run.scenario, solve_fn=self.solve_fn, plots=self.plots, extra=extra)
+
+
+# --- here, one process per run -------------------------------------------------------------------
+def _run_local(
+    todo: list[Run], out: Path, workers: int, tasks: _Tasks, timeout: float | None, report
+) -> None:
+    pending, running = deque(todo), []
+    try:
+        while pending or running:
+            while pending and len(running) < workers:
+                run = pending.popleft()
+                job = IsolatedRun(stage_dir(out, run.name), timeout)
+                running.append((run, job))
+                job.start(tasks(run))
+            running = _collect_finished(running, out, report)
+            if running:
+                time.sleep(0.05)
+    finally:
+        for _, job in running:
+            if job.process is not None:
+                job.kill()
+            discard(job.stage)
+
+
+def _collect_finished(running: list, out: Path, report) -> list:
+    still = []
+    for run, job in running:
+        if job.poll():
+            summary = job.settle(run.scenario)
+            report(Outcome(run, commit(job.stage, out / run.name), summary))
+        else:
+            still.append((run, job))
+    return still
+
+
+# --- on a Dask cluster ---------------------------------------------------------------------------
+class SchedulerError(RuntimeError):
+    """The Dask scheduler cannot be reached."""
+
+
+def connect(address: str, timeout: str = "20s") -> Any:
+    """A Dask client of the scheduler at ``address``; raises :class:`SchedulerError`."""
+    distributed = import_distributed()
+    try:
+        return distributed.Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise SchedulerError(f"--scheduler {address}: cannot connect ({err})") from None
+
+
+def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, report) -> None:
+    distributed = import_distributed()
+    stop = f"cartpend-ocp-stop-{secrets.token_hex(4)}"
+    futures = {_submit(client, run, tasks, timeout, stop): run for run in todo}
+    try:
+        for future in distributed.as_completed(list(futures)):
+            report(_receive(futures[future], future, out))
+    except BaseException:
+        distributed.Event(stop, client=client).set()
+        client.cancel(list(futures))
+        raise
+
+
+def import_distributed() -> Any:
+    """``dask.distributed``, or an ImportError saying how to install it."""
+    try:
+        import dask.distributed as distributed
+    except ImportError as err:
+        raise ImportError(
+            "--scheduler needs Dask distributed: pip install 'cartpend-ocp[distributed]'"
+        ) from err
+    return distributed
+
+
+def _submit(client: Any, run: Run, tasks: _Tasks, timeout: float | None, stop: str) -> Any:
+    blob = pickle.dumps(tasks(run))
+    args = (run.scenario.to_dict(), blob, list(sys.path), timeout, stop)
+    key = f"cartpend-ocp-{run.name}-{secrets.token_hex(4)}"
+    return client.submit(remote_run, *args, key=key, pure=False, retries=0)
+
+
+def remote_run(
+    scenario: dict[str, Any],
+    task: bytes,
+    sys_path: list[str],
+    timeout: float | None,
+    stop: str | None = None,
+) -> dict[str, bytes]:
+    """On a Dask worker: produce one run in a worker process; returns its files (:func:`pack`)."""
+    stage = Path(tempfile.mkdtemp(prefix="cartpend-ocp-run-"))
+    try:
+        check = _stop_flag(stop)
+        run_isolated(stage, scenario, task, sys_path=sys_path, timeout=timeout, stop=check)
+        return pack(stage)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _stop_flag(name: str | None) -> Callable[[], bool] | None:
+    if name is None:
+        return None
+    from dask.distributed import Event
+
+    event = Event(name)
+    return event.is_set
+
+
+def _receive(run: Run, future: Any, out: Path) -> Outcome:
+    """Commit a finished future's run; a lost or failed task is recorded as failed."""
+    stage = stage_dir(out, run.name)
+    try:
+        unpack(future.result(), stage)
+        summary = read_summary(stage) or {}
+    except Exception as err:  # the task itself failed (worker lost, cancelled...)
+        discard(stage)
+        stage = stage_dir(out, run.name)
+        message = f"the Dask task failed: {type(err).__name__}: {err}"
+        summary = write_failure(stage, run.scenario, "dask", message, 0.0)
+    return Outcome(run, commit(stage, out / run.name), summary)
+
+
+# --- the summary table ---------------------------------------------------------------------------
+def write_summary_csv(runs: Sequence[Run], out: Path) -> Path:
+    """Write ``out/summary.csv``: one row per run of ``runs`` complete in ``out``."""
+    swept = list(dict.fromkeys(key for run in runs for key in run.swept))
+    columns = ["name", *swept, *CSV_FIGURES, "seconds", "message"]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, columns, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for run in runs:
+        summary = read_summary(out / run.name)
+        if summary is not None:
+            writer.writerow(_row(run, summary))
+    target = out / "summary.csv"
+    partial = out / f".summary.csv.tmp-{os.getpid()}"
+    partial.write_text(buffer.getvalue())
+    partial.replace(target)
+    return target
+
+
+def _row(run: Run, summary: dict[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {"name": run.name}
+    row.update({key: _cell(value) for key, value in run.swept.items()})
+    row.update({key: _cell(summary.get(key)) for key in CSV_FIGURES})
+    block = summary.get("run") or {}
+    row["seconds"] = _cell(block.get("seconds"))
+    row["message"] = (block.get("error") or {}).get("message") or summary.get("message", "")
+    return row
+
+
+def _cell(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, list | dict):
+        return str(value)
+    return value

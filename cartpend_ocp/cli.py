@@ -1,0 +1,193 @@
+"""The ``cartpend-ocp`` command line: the only place that knows arguments and exit codes.
+
+Exit codes (``CONTRACT.md`` §4): 0 solved; 1 the solver did not reach a verified solution (the
+run directory records why); 2 bad input, one line per problem on stderr and nothing written;
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from cartpend_ocp import __version__
+from cartpend_ocp import commands as commands_
+from cartpend_ocp.commands import BAD_INPUT, INTERRUPTED, NOT_VERIFIED, PROG, BadInputError
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return args.command(args)
+    except BadInputError as err:
+        for line in err.problems:
+            print(f"{PROG}: error: {line}", file=sys.stderr)
+        return BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except Exception as err:  # a bug: one line for the user, the traceback on request
+        if os.environ.get("CARTPEND_OCP_DEBUG"):
+            traceback.print_exc()
+        print(f"{PROG}: internal error: {type(err).__name__}: {err}", file=sys.stderr)
+        print(f"{PROG}: (set CARTPEND_OCP_DEBUG=1 to see the traceback)", file=sys.stderr)
+        return NOT_VERIFIED
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+# --- the parser ----------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Plan cart-pendulum trajectories with CasADi and Ipopt.",
+        epilog=_examples(
+            "solve configs/obstacle_course.yaml --out runs",
+            "batch configs/sweeps/pendulum_mass.yaml --workers 4",
+            "plot runs/obstacle-course",
+        )
+        + "\n\nexit codes: 0 solved, 1 not verified, 2 bad input, 130 interrupted",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
+    for add in (_add_solve, _add_analytic, _add_batch, _add_plot, _add_animate, _add_portrait):
+        add(commands)
+    return parser
+
+
+def _examples(*lines: str) -> str:
+    return "examples:\n" + "\n".join(f"  {PROG} {line}" for line in lines)
+
+
+def _command(commands, name: str, help: str, examples: Sequence[str], run: Callable):
+    sub = commands.add_parser(
+        name,
+        help=help,
+        description=help,
+        epilog=_examples(*examples),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub.set_defaults(command=run)
+    return sub
+
+
+def _add_solve(commands) -> None:
+    sub = _command(
+        commands,
+        "solve",
+        "Solve one scenario and write its run directory OUT/<name>/.",
+        ["solve configs/obstacle_course.yaml", "solve runs/obstacle-course/config.yaml --json"],
+        commands_.solve,
+    )
+    sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
+    _add_out(sub)
+    sub.add_argument("--no-plots", action="store_true", help="skip the pictures in plots/")
+    _add_json(sub)
+
+
+def _add_analytic(commands) -> None:
+    sub = _command(
+        commands,
+        "analytic",
+        "Compute the seed's analytic three-phase trajectory of a scenario (no solver).",
+        ["analytic configs/obstacle_course.yaml", "analytic FILE --csv analytic.csv"],
+        commands_.analytic,
+    )
+    sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
+    sub.add_argument("--csv", type=Path, metavar="PATH", help="also write the trajectory CSV")
+    _add_json(sub)
+
+
+def _add_batch(commands) -> None:
+    sub = _command(
+        commands,
+        "batch",
+        "Solve many scenarios (files, folders, sweeps), each in its own worker process; "
+        "runs already complete in OUT are skipped, so an interrupted batch resumes.",
+        [
+            "batch configs/sweeps/pendulum_mass.yaml --workers 4",
+            "batch configs/ --out runs --timeout 300",
+            "batch configs/sweeps/ --scheduler tcp://10.0.0.5:8786",
+        ],
+        commands_.batch,
+    )
+    sub.add_argument("paths", metavar="FILE|DIR", nargs="+", type=Path, help="scenarios")
+    _add_out(sub)
+    sub.add_argument("--workers", type=int, metavar="N", help="runs at once (default: cores)")
+    sub.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, tcp://host:port")
+    sub.add_argument("--timeout", type=float, metavar="SECONDS", help="limit per run")
+    sub.add_argument("--retry-failed", action="store_true", help="re-solve unsolved runs too")
+    sub.add_argument("--no-plots", action="store_true", help="skip the pictures in plots/")
+    sub.add_argument("--no-progress", action="store_true", help="no progress bar or run lines")
+    _add_json(sub)
+
+
+def _add_plot(commands) -> None:
+    sub = _command(
+        commands,
+        "plot",
+        "Draw a run directory's pictures into RUN_DIR/plots/.",
+        ["plot runs/obstacle-course"],
+        commands_.plot,
+    )
+    sub.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory")
+
+
+def _add_animate(commands) -> None:
+    sub = _command(
+        commands,
+        "animate",
+        "Animate a run's trajectory into RUN_DIR/plots/animation.<format>.",
+        ["animate runs/obstacle-course", "animate runs/obstacle-course --speed 0.5 --format mp4"],
+        commands_.animate,
+    )
+    sub.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory")
+    sub.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    sub.add_argument("--format", choices=("gif", "mp4"), default="gif", help="(default gif)")
+
+
+def _add_portrait(commands) -> None:
+    sub = _command(
+        commands,
+        "portrait",
+        "Draw the phase portrait (theta, dtheta) of a scenario's reduced dynamics.",
+        [
+            "portrait configs/obstacle_course.yaml --force 2.0",
+            "portrait FILE --run runs/obstacle-course --out portrait.png",
+        ],
+        commands_.portrait,
+    )
+    sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
+    sub.add_argument("--force", type=float, default=0.0, help="constant force F [N] (default 0)")
+    sub.add_argument(
+        "--run",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="RUN_DIR",
+        help="overlay this run's trajectories (repeatable)",
+    )
+    sub.add_argument("--out", type=Path, metavar="PATH", help="PNG (default <name>-portrait.png)")
+
+
+def _add_out(sub) -> None:
+    sub.add_argument(
+        "--out", type=Path, default=Path("runs"), metavar="DIR", help="output folder (runs)"
+    )
+
+
+def _add_json(sub) -> None:
+    sub.add_argument("--json", action="store_true", help="print JSON for scripts instead")

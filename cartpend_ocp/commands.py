@@ -1,0 +1,243 @@
+"""What each ``cartpend-ocp`` subcommand does (the parser is in :mod:`cartpend_ocp.cli`).
+
+Each command takes the parsed arguments and returns an exit code; bad input is raised as
+:class:`BadInputError` before anything is written. Pictures come from :mod:`cartpend_ocp.plots`,
+:mod:`cartpend_ocp.animate` and :mod:`cartpend_ocp.portrait`; nothing is drawn here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cartpend_ocp.config import Scenario, ScenarioError, load_scenario
+from cartpend_ocp.problems import in_file
+from cartpend_ocp.rundir import commit, discard, jsonable, produce_run, safe_name, stage_dir
+from cartpend_ocp.terminal import BatchProgress, format_analytic, format_batch, format_run
+
+SOLVED, NOT_VERIFIED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
+PROG = "cartpend-ocp"
+
+
+class BadInputError(Exception):
+    """Input refused before anything is written; ``problems`` holds one line each."""
+
+    def __init__(self, problems: Sequence[str]):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+# --- solve and analytic --------------------------------------------------------------------------
+def solve(args: argparse.Namespace) -> int:
+    """``solve FILE [--out DIR] [--no-plots] [--json]``."""
+    scenario = read_scenario(args.file)
+    check_out(args.out)
+    path, summary = solve_into(scenario, args.out, plots=not args.no_plots)
+    if args.json:
+        print_json({"run_dir": str(path.resolve()), **summary})
+    else:
+        print(format_run(summary, path.resolve()))
+    return SOLVED if summary.get("status") == "solved" else NOT_VERIFIED
+
+
+def solve_into(scenario: Scenario, out: Path, *, plots: bool = True) -> tuple[Path, dict]:
+    """Produce the run of ``scenario`` in this process and commit it to ``out/<name>``."""
+    name = safe_name(scenario.name)
+    stage = stage_dir(out, name)
+    try:
+        summary = produce_run(scenario, stage, plots=plots)
+        return commit(stage, out / name), summary
+    except BaseException:
+        discard(stage)
+        raise
+
+
+def analytic(args: argparse.Namespace) -> int:
+    """``analytic FILE [--csv PATH] [--json]``."""
+    from cartpend_ocp.analytic import analytic_trajectory
+
+    scenario = read_scenario(args.file)
+    try:
+        solution = analytic_trajectory(scenario)
+    except ValueError as err:
+        print(f"{PROG}: {scenario.name}: no analytic trajectory: {err}")
+        return NOT_VERIFIED
+    if args.csv is not None:
+        solution.trajectory.write_csv(args.csv)
+    body = _analytic_body(scenario, solution)
+    if args.json:
+        print_json(body)
+    else:
+        print(format_analytic(body, args.csv))
+    return SOLVED
+
+
+def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
+    phases = [{"name": p.name, "start": p.start, "end": p.end} for p in solution.trajectory.phases]
+    body = {
+        "name": scenario.name,
+        "target_angle": solution.target_angle,
+        "raise_force": solution.raise_force,
+        "carry_force": solution.carry_force,
+        "phases": phases,
+        **solution.figures.as_dict(),
+    }
+    return jsonable(body)
+
+
+# --- batch ---------------------------------------------------------------------------------------
+def batch(args: argparse.Namespace) -> int:
+    """``batch FILE|DIR ... [--workers N] [--scheduler ADDRESS] [--out DIR] ...``."""
+    from cartpend_ocp.batch import SchedulerError, run_batch
+    from cartpend_ocp.sweep import collect_runs
+
+    _check_batch_options(args)
+    try:
+        runs = collect_runs(args.paths)
+    except ScenarioError as err:
+        raise BadInputError(err.problems) from None
+    check_out(args.out)
+    progress = BatchProgress(args.out, enabled=not (args.no_progress or args.json))
+    try:
+        result = run_batch(
+            runs,
+            args.out,
+            args.workers,
+            timeout=args.timeout,
+            plots=not args.no_plots,
+            retry_failed=args.retry_failed,
+            scheduler=args.scheduler,
+            on_start=progress.start,
+            on_outcome=progress,
+        )
+    except SchedulerError as err:
+        raise BadInputError([str(err)]) from None
+    finally:
+        progress.close()
+    if args.json:
+        print_json(_batch_body(result))
+    else:
+        print(format_batch(result))
+    if result.interrupted:
+        return INTERRUPTED
+    return SOLVED if result.all_solved else NOT_VERIFIED
+
+
+def _check_batch_options(args: argparse.Namespace) -> None:
+    problems = []
+    if args.workers is not None and args.workers < 1:
+        problems.append(f"--workers: must be at least 1, got {args.workers}")
+    if args.timeout is not None and not args.timeout > 0:
+        problems.append(f"--timeout: must be > 0 seconds, got {args.timeout:g}")
+    if args.scheduler:
+        from cartpend_ocp.batch import import_distributed
+
+        try:
+            import_distributed()
+        except ImportError as err:
+            problems.append(str(err))
+    if problems:
+        raise BadInputError(problems)
+
+
+def _batch_body(result: Any) -> dict[str, Any]:
+    runs = [
+        {
+            "name": o.run.name,
+            "status": o.status,
+            "path": str(o.path.resolve()),
+            "skipped": o.skipped,
+        }
+        for o in result.outcomes
+    ]
+    return {
+        "summary_csv": str(result.summary_csv.resolve()),
+        "total": result.total,
+        "interrupted": result.interrupted,
+        "runs": runs,
+    }
+
+
+# --- pictures ------------------------------------------------------------------------------------
+def plot(args: argparse.Namespace) -> int:
+    """``plot RUN_DIR``: the run's pictures under ``RUN_DIR/plots/``."""
+    from cartpend_ocp.plots import plot_run
+
+    check_run_dir(args.run_dir)
+    for path in plot_run(args.run_dir):
+        print(Path(path).resolve())
+    return SOLVED
+
+
+def animate(args: argparse.Namespace) -> int:
+    """``animate RUN_DIR [--speed X] [--format gif|mp4]``."""
+    from cartpend_ocp.animate import animate_run
+
+    check_run_dir(args.run_dir)
+    if not args.speed > 0:
+        raise BadInputError([f"--speed: must be > 0, got {args.speed:g}"])
+    try:
+        path = animate_run(args.run_dir, speed=args.speed, fmt=args.format)
+    except (RuntimeError, FileNotFoundError) as err:
+        raise BadInputError([str(err)]) from None
+    print(Path(path).resolve())
+    return SOLVED
+
+
+def portrait(args: argparse.Namespace) -> int:
+    """``portrait FILE [--force F] [--run RUN_DIR]... [--out PATH]``."""
+    from cartpend_ocp.portrait import plot_portrait
+
+    scenario = read_scenario(args.file)
+    for run_dir in args.run:
+        check_run_dir(run_dir)
+    trajectories = [t for run_dir in args.run for t in _run_trajectories(run_dir, len(args.run))]
+    path = args.out or Path(f"{safe_name(scenario.name)}-portrait.png")
+    model = scenario.model.to_model()
+    plot_portrait(model, args.force, trajectories=trajectories, path=path)
+    print(path.resolve())
+    return SOLVED
+
+
+def _run_trajectories(run_dir: Path, runs: int) -> list:
+    from cartpend_ocp.trajectory import Trajectory
+
+    found = []
+    for label, file in (("optimal", "trajectory.csv"), ("analytic", "analytic.csv")):
+        if (run_dir / file).is_file():
+            name = label if runs == 1 else f"{run_dir.name} {label}"
+            found.append(Trajectory.read_csv(run_dir / file, label=name))
+    return found
+
+
+# --- shared --------------------------------------------------------------------------------------
+def read_scenario(path: Path) -> Scenario:
+    """:func:`load_scenario`, its problems turned into :class:`BadInputError` naming the file."""
+    try:
+        return load_scenario(path)
+    except ScenarioError as err:
+        raise BadInputError([in_file(path, line) for line in err.problems]) from None
+
+
+def check_out(out: Path) -> None:
+    """Refuse an output folder that cannot be one."""
+    if out.exists() and not out.is_dir():
+        raise BadInputError([f"--out {out}: exists and is not a folder"])
+    parent = next((p for p in (out, *out.parents) if p.exists()), Path("."))
+    if not os.access(parent, os.W_OK):
+        raise BadInputError([f"--out {out}: {parent} is not writable"])
+
+
+def check_run_dir(run_dir: Path) -> None:
+    """Refuse a path that is not a run directory."""
+    if not (run_dir / "config.yaml").is_file():
+        raise BadInputError([f"{run_dir}: not a run directory (no config.yaml)"])
+
+
+def print_json(data: Any) -> None:
+    """Strict JSON on stdout."""
+    print(json.dumps(jsonable(data), indent=2, allow_nan=False))

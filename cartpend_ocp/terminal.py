@@ -1,0 +1,166 @@
+"""What the command line prints for people: a solve's one-screen summary, a batch's progress.
+
+Scripts use ``--json`` instead. Paths are printed absolute, on lines of their own, so they can
+be copied; progress goes to stderr, results to stdout.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+ROWS = (
+    ("duration T [s]", "final_time", "duration", 1.0, "{:.3f}"),
+    ("objective", "objective", "objective", 1.0, "{:.4g}"),
+    ("peak |F| [N]", "max_abs_force", "max_abs_force", 1.0, "{:.3f}"),
+    ("least clearance [mm]", "min_clearance", "min_clearance", 1000.0, "{:.1f}"),
+    ("rail margin [mm]", "rail_margin", "rail_margin", 1000.0, "{:.1f}"),
+)
+"""(label, key in summary.json, key in its ``analytic`` block, scale, format)."""
+
+
+def format_run(summary: dict[str, Any], path: Path) -> str:
+    """A solve on one screen: status, then optimal against analytic, then where it is."""
+    analytic = summary.get("analytic") or {}
+    lines = [f"{summary.get('name')}: {summary.get('status')}  ({summary.get('message', '')})", ""]
+    lines.append(f"  {'':22}{'optimal':>12}{'analytic':>12}")
+    for label, key, analytic_key, scale, pattern in ROWS:
+        mine = _number(summary.get(key), scale, pattern)
+        theirs = _number(analytic.get(analytic_key), scale, pattern)
+        lines.append(f"  {label:22}{mine:>12}{theirs:>12}")
+    lines += ["", "  " + _solve_line(summary)]
+    error = (summary.get("run") or {}).get("error")
+    if error:
+        lines.append(f"  error ({error.get('kind')}): {error.get('message')}")
+    lines += ["", "run directory:", f"  {path}"]
+    return "\n".join(lines)
+
+
+def _solve_line(summary: dict[str, Any]) -> str:
+    iterations = summary.get("iterations")
+    seconds = summary.get("solve_seconds")
+    parts = [f"{iterations} Ipopt iterations" if iterations is not None else "no Ipopt run"]
+    if seconds is not None:
+        parts.append(f"solve {seconds:.2f} s")
+    if summary.get("build_seconds") is not None:
+        parts.append(f"build {summary['build_seconds']:.2f} s")
+    if summary.get("warm_start"):
+        parts.append(f"warm start: {summary['warm_start']}")
+    return ", ".join(parts)
+
+
+def _number(value: Any, scale: float, pattern: str) -> str:
+    if value is None:
+        return "-"
+    try:
+        return pattern.format(float(value) * scale)
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def format_analytic(body: dict[str, Any], csv: Path | None) -> str:
+    """The analytic trajectory's target angle, forces, phases and figures."""
+    lines = [
+        f"{body['name']}: analytic three-phase trajectory",
+        f"  target angle   {body['target_angle']:.4f} rad",
+        f"  raise force    {body['raise_force']:.3f} N   carry force {body['carry_force']:.3f} N",
+    ]
+    lines += [f"  {p['name']:6} {p['start']:7.3f} .. {p['end']:7.3f} s" for p in body["phases"]]
+    lines.append(f"  peak |F|       {body['max_abs_force']:.3f} N")
+    lines.append(f"  cart x         {body['x_min']:.3f} .. {body['x_max']:.3f} m")
+    lines.append(f"  rail margin    {body['rail_margin'] * 1000:.1f} mm")
+    clearance = body.get("min_clearance")
+    shown = "no obstacles" if clearance is None else f"{clearance * 1000:.1f} mm"
+    lines.append(f"  clearance      {shown}")
+    if csv is not None:
+        lines += ["trajectory:", f"  {csv.resolve()}"]
+    return "\n".join(lines)
+
+
+def format_batch(result: Any) -> str:
+    """Counts by status, the runs that did not solve, and the summary table's path."""
+    skipped = sum(o.skipped for o in result.outcomes)
+    counts = {}
+    for outcome in result.outcomes:
+        counts[outcome.status] = counts.get(outcome.status, 0) + 1
+    done = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    head = f"batch: {len(result.outcomes)} of {result.total} runs: {done or 'none'}"
+    lines = [head + (f" ({skipped} already complete)" if skipped else "")]
+    if result.interrupted:
+        lines.append("interrupted: finished runs are kept; run the same command to resume")
+    for outcome in result.outcomes:
+        if outcome.status != "solved":
+            lines.append(f"  {outcome.status:10} {outcome.path.resolve()}  {_why(outcome)}")
+    lines += ["summary:", f"  {result.summary_csv.resolve()}"]
+    return "\n".join(lines)
+
+
+def _why(outcome: Any) -> str:
+    error = (outcome.summary.get("run") or {}).get("error") or {}
+    return str(error.get("message") or outcome.summary.get("message") or "")
+
+
+class BatchProgress:
+    """A tqdm bar on stderr (runs done, failed, time left) and one line per finished run."""
+
+    def __init__(self, out: Path, enabled: bool = True):
+        self.out, self.enabled = out, enabled
+        self.bar = None
+        self.solved = self.failed = 0
+
+    def start(self, todo: int, skipped: int) -> None:
+        """Open the bar once the batch is planned."""
+        if not self.enabled:
+            return
+        from tqdm import tqdm
+
+        if skipped:
+            print(f"{skipped} runs already complete in {self.out}: skipped", file=sys.stderr)
+        self.bar = tqdm(
+            total=todo + skipped,
+            initial=skipped,
+            unit="run",
+            desc="batch",
+            file=sys.stderr,
+            dynamic_ncols=True,
+            smoothing=0.0,
+            disable=None,
+        )
+        self._postfix()
+
+    def __call__(self, outcome: Any) -> None:
+        """Count a finished run and print its line."""
+        if outcome.skipped or not self.enabled:
+            return
+        if outcome.status == "solved":
+            self.solved += 1
+        else:
+            self.failed += 1
+        line = f"{outcome.status:10} {outcome.run.name}  {_figures(outcome.summary)}"
+        if self.bar is not None:
+            self.bar.write(line, file=sys.stderr)
+            self._postfix()
+            self.bar.update(1)
+
+    def close(self) -> None:
+        """Close the bar."""
+        if self.bar is not None:
+            self.bar.close()
+
+    def _postfix(self) -> None:
+        self.bar.set_postfix_str(f"{self.solved} solved, {self.failed} failed", refresh=False)
+
+
+def _figures(summary: dict[str, Any]) -> str:
+    if summary.get("status") != "solved":
+        return _why_summary(summary)
+    return (
+        f"T={_number(summary.get('final_time'), 1.0, '{:.3f}')} s  "
+        f"objective={_number(summary.get('objective'), 1.0, '{:.4g}')}"
+    )
+
+
+def _why_summary(summary: dict[str, Any]) -> str:
+    error = (summary.get("run") or {}).get("error") or {}
+    return str(error.get("message") or summary.get("message") or "")
