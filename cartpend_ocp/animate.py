@@ -86,7 +86,7 @@ class Scene:
         xlim, ylim = geometry_limits(scenario, [trajectory, *others], margin=0.09)
         aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
         with mpl.rc_context(RC):
-            self.figure = new_figure(9, 9 * aspect * 0.93 + 1.1, dpi=dpi)
+            self.figure = new_figure(9, 9 * aspect * 0.93 + 1.1, dpi=dpi, layout=None)
             self.ax: Axes = self.figure.add_subplot()
             self._build(xlim, ylim, others)
             self.figure.tight_layout(rect=(0, 0.5 / self.figure.get_figheight(), 1, 1))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -62,9 +62,12 @@ def trajectory_style(trajectory: Trajectory, index: int = 0) -> dict[str, Any]:
     return {**style, "label": trajectory.label or f"trajectory {index + 1}"}
 
 
-def new_figure(width: float, height: float, dpi: float = 100) -> Figure:
+def new_figure(
+    width: float, height: float, dpi: float = 100, layout: str | None = "constrained"
+) -> Figure:
     """A figure on its own Agg canvas (no pyplot), sized to whole pixels."""
-    figure = Figure(figsize=(round(width * dpi) / dpi, round(height * dpi) / dpi), dpi=dpi)
+    size = (round(width * dpi) / dpi, round(height * dpi) / dpi)
+    figure = Figure(figsize=size, dpi=dpi, layout=layout)
     FigureCanvasAgg(figure)
     return figure
 
@@ -106,8 +109,7 @@ def plot_time_series(
         _label_series(axes, scenario)
         figure.suptitle(f"{scenario.name}: states and force against time")
         handles, labels = _unique_legend(axes)
-        figure.legend(handles, labels, loc="lower center", ncol=min(len(labels), 5))
-        figure.tight_layout(rect=(0, 0.045, 1, 1))
+        figure.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5))
         return save(figure, path)
 
 
@@ -139,15 +141,39 @@ def _draw_limits(axes: np.ndarray, scenario: Scenario) -> None:
     limit = {"color": LIMIT_COLOR, "linestyle": ":", "linewidth": 1.6, "label": "limits"}
     for bound in scenario.limits.rail:
         axes[0].axhline(bound, **limit)
+    _shade_beyond(axes[0], *scenario.limits.rail)
     for sign in (-1, 1):
         axes[4].axhline(sign * scenario.limits.force, **limit)
+    _shade_beyond(axes[4], -scenario.limits.force, scenario.limits.force)
     if scenario.obstacles.items:
-        axes[5].axhline(1000 * scenario.obstacles.clearance, **limit)
+        required = 1000 * scenario.obstacles.clearance
+        _clip_top(axes[5], 2000 * scenario.model.rod_length)
+        axes[5].axhline(required, **limit)
         axes[5].axhline(0.0, color="black", linewidth=0.8)
+        _shade_beyond(axes[5], required, math.inf)
     for which in ("start", "goal"):
         theta = getattr(scenario.task, which).theta
         if theta is not None:
             axes[1].axhline(theta, color="0.5", linewidth=0.8)
+
+
+def _shade_beyond(ax: Axes, low: float, high: float) -> None:
+    """Shade the values below ``low`` and above ``high`` as forbidden, keeping the limits."""
+    bottom, top = ax.get_ylim()
+    shade = {"color": LIMIT_COLOR, "alpha": 0.08, "linewidth": 0, "label": "outside the limits"}
+    if bottom < low:
+        ax.axhspan(bottom, low, **shade)
+    if top > high:
+        ax.axhspan(high, top, **shade)
+    ax.set_ylim(bottom, top)
+
+
+def _clip_top(ax: Axes, top: float) -> None:
+    """Cap the y range at ``top`` (curves beyond leave the panel: nothing to see there)."""
+    values = np.concatenate([np.asarray(line.get_ydata(), float) for line in ax.get_lines()])
+    if values.size and values.max() > top:
+        bottom = min(values.min(), 0.0)
+        ax.set_ylim(bottom - 0.05 * (top - bottom), top)
 
 
 def _mark_phases(axes: np.ndarray, trajectory: Trajectory, color: str) -> None:
@@ -165,18 +191,26 @@ def _mark_phases(axes: np.ndarray, trajectory: Trajectory, color: str) -> None:
                 alpha=0.8,
                 label=f"{trajectory.label} phase boundaries",
             )
+    span = np.ptp(axes[0].get_xlim())
     for ax in axes[:2]:
-        for phase in trajectory.phases:
-            ax.text(
-                (phase.start + phase.end) / 2,
-                1.01,
-                phase.name,
-                color=color,
-                transform=ax.get_xaxis_transform(),
-                ha="center",
-                va="bottom",
-                fontsize=10,
-            )
+        for phase in (p for p in trajectory.phases if p.end > p.start):
+            _phase_label(ax, phase, color, narrow=(phase.end - phase.start) < 0.08 * span)
+
+
+def _phase_label(ax: Axes, phase: Phase, color: str, narrow: bool) -> None:
+    """The phase's name above the panel, upright, or vertical inside it where narrow."""
+    where = {"y": 1.01, "va": "bottom", "rotation": 0}
+    if narrow:
+        where = {"y": 0.98, "va": "top", "rotation": 90}
+    ax.text(
+        (phase.start + phase.end) / 2,
+        s=phase.name,
+        color=color,
+        transform=ax.get_xaxis_transform(),
+        ha="center",
+        fontsize=10,
+        **where,
+    )
 
 
 def _label_series(axes: np.ndarray, scenario: Scenario) -> None:
@@ -186,15 +220,18 @@ def _label_series(axes: np.ndarray, scenario: Scenario) -> None:
     axes[5].set_ylabel("least rod clearance [mm]")
     if not scenario.obstacles.items:
         axes[5].set_visible(False)
-    _pi_ticks(axes[1])
+    _pi_ticks(axes[1], np.ptp(axes[1].get_ylim()))
     for ax in axes[4:]:
         ax.set_xlabel("time t [s]")
         ax.xaxis.set_tick_params(labelbottom=True)
 
 
-def _pi_ticks(ax: Axes) -> None:
-    """Angle ticks at multiples of pi/4, labelled as such."""
-    ax.yaxis.set_major_locator(MultipleLocator(math.pi / 4))
+def _pi_ticks(ax: Axes, span: float) -> None:
+    """Angle ticks at multiples of pi/4 (pi/2, pi for wide ranges), labelled as such."""
+    step = (
+        math.pi / 4 if span <= 1.6 * math.pi else math.pi / 2 if span <= 3.2 * math.pi else math.pi
+    )
+    ax.yaxis.set_major_locator(MultipleLocator(step))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: _pi_label(v)))
 
 
@@ -231,32 +268,30 @@ def plot_geometry(
     ----------
     scenario : the scenario.
     trajectories : one panel each, showing its rod at ``snapshots`` equally spaced times
-        (light to dark as time goes on) over the bob paths of all trajectories.
+        (light to dark as time goes on) over the bob paths of all trajectories; each panel
+        spans the rail and its own trajectory's reach, at equal scale in x and y.
     path : PNG to write, or None.
     """
-    panels = max(len(trajectories), 1)
-    xlim, ylim = geometry_limits(scenario, trajectories)
-    aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
+    shown = list(trajectories) or [None]
+    limits = [geometry_limits(scenario, [t] if t is not None else []) for t in shown]
+    ratios = [(y1 - y0) / (x1 - x0) for (x0, x1), (y0, y1) in limits]
     with mpl.rc_context(RC):
-        figure = new_figure(11, 1.3 + panels * (9.6 * aspect + 0.6))
-        axes = figure.subplots(panels, 1, sharex=True, squeeze=False).ravel()
-        for index, ax in enumerate(axes):
+        figure = new_figure(11, 1.6 + sum(9.8 * r + 0.8 for r in ratios))
+        axes = figure.subplots(len(shown), 1, squeeze=False, height_ratios=ratios).ravel()
+        for index, (ax, (xlim, ylim)) in enumerate(zip(axes, limits, strict=True)):
             draw_scene(ax, scenario, xlim, ylim)
             for other, trajectory in enumerate(trajectories):
                 style = trajectory_style(trajectory, other)
                 _draw_bob_path(ax, scenario, trajectory, style, faint=other != index)
-            if index < len(trajectories):
-                trajectory = trajectories[index]
-                _draw_snapshots(
-                    ax, scenario, trajectory, trajectory_style(trajectory, index), snapshots
-                )
-                ax.set_title(_geometry_title(trajectory))
+            if shown[index] is not None:
+                style = trajectory_style(shown[index], index)
+                _draw_snapshots(ax, scenario, shown[index], style, snapshots)
+                ax.set_title(_geometry_title(scenario, shown[index]))
+            ax.set_xlabel("x [m]")
             ax.set_ylabel("y [m]")
-        axes[-1].set_xlabel("x [m]")
         figure.suptitle(f"{scenario.name}: rod and bob in the x-y plane")
         handles, labels = _unique_legend(axes)
-        figure.legend(handles, labels, loc="lower center", ncol=4)
-        figure.tight_layout(rect=(0, 0.9 / figure.get_figheight(), 1, 1))
+        figure.legend(handles, labels, loc="outside lower center", ncol=4)
         return save(figure, path)
 
 
@@ -359,22 +394,15 @@ def _draw_bob_path(ax: Axes, scenario, trajectory: Trajectory, style, faint: boo
 def _draw_snapshots(ax: Axes, scenario, trajectory: Trajectory, style, count: int) -> None:
     times = np.linspace(trajectory.t[0], trajectory.t[-1], count)
     states = trajectory.state_at(times)
-    bob = bob_path(scenario, states)
-    for k, (state, end) in enumerate(zip(states, bob, strict=True)):
+    for k, state in enumerate(states):
         alpha = 0.25 + 0.75 * k / max(count - 1, 1)
-        ax.plot(
-            [state[0], end[0]],
-            [0, end[1]],
-            color=style["color"],
-            alpha=alpha,
-            linewidth=1.6,
-            zorder=5,
-            label=f"{style['label']} rod" if k == count - 1 else None,
-        )
-        ax.plot(*end, "o", color=style["color"], alpha=alpha, markersize=6, zorder=6)
-        ax.plot(state[0], 0, "s", color="black", alpha=alpha, markersize=4, zorder=6)
+        label = f"{style['label']} rod" if k == count - 1 else None
+        _draw_rod(ax, scenario, state, style["color"], alpha, label)
+    if scenario.obstacles.items:
+        _draw_closest(ax, scenario, trajectory)
+    first, last = bob_path(scenario, states[[0, -1]])
     ax.plot(
-        *bob[0],
+        *first,
         "o",
         markerfacecolor="white",
         markeredgecolor="black",
@@ -382,12 +410,48 @@ def _draw_snapshots(ax: Axes, scenario, trajectory: Trajectory, style, count: in
         zorder=7,
         label="start",
     )
-    ax.plot(*bob[-1], "*", color="black", markersize=13, zorder=7, label="end")
+    ax.plot(*last, "*", color="black", markersize=13, zorder=7, label="end")
 
 
-def _geometry_title(trajectory: Trajectory) -> str:
+def _draw_rod(ax: Axes, scenario, state, color, alpha: float, label=None, width=1.6) -> None:
+    end = bob_path(scenario, state[None, :])[0]
+    ax.plot(
+        [state[0], end[0]],
+        [0, end[1]],
+        color=color,
+        alpha=alpha,
+        linewidth=width,
+        zorder=5,
+        label=label,
+    )
+    ax.plot(*end, "o", color=color, alpha=alpha, markersize=6, zorder=6)
+    ax.plot(state[0], 0, "s", color="black", alpha=alpha, markersize=4, zorder=6)
+
+
+def _draw_closest(ax: Axes, scenario, trajectory: Trajectory) -> None:
+    """The rod at its closest approach to an obstacle, drawn bold in the limit colour."""
+    time, state, gap = closest_approach(scenario, trajectory)
+    _draw_rod(ax, scenario, state, LIMIT_COLOR, 1.0, "rod at closest approach", width=2.4)
+
+
+def closest_approach(
+    scenario: Scenario, trajectory: Trajectory, samples: int = 1500
+) -> tuple[float, np.ndarray, float]:
+    """Time [s], state (4,) and rod-obstacle distance [m] where the rod comes closest."""
+    times = dense_times(trajectory, samples)
+    states = trajectory.state_at(times)
+    gaps = least_clearance(scenario, states)
+    k = int(np.argmin(gaps))
+    return float(times[k]), states[k], float(gaps[k])
+
+
+def _geometry_title(scenario: Scenario, trajectory: Trajectory) -> str:
     peak = np.max(np.abs(trajectory.force))
-    return f"{trajectory.label}: T = {trajectory.duration:.2f} s, peak |F| = {peak:.1f} N"
+    title = f"{trajectory.label}: T = {trajectory.duration:.2f} s, peak |F| = {peak:.1f} N"
+    if scenario.obstacles.items:
+        time, _, gap = closest_approach(scenario, trajectory)
+        title += f", closest {1000 * gap:.1f} mm at t = {time:.2f} s"
+    return title
 
 
 # --- phase portrait ---------------------------------------------------------------------------
@@ -408,13 +472,51 @@ def plot_phase(
     force : the constant force [N] of the portrait's vector field; by default the force of
         the first 'raise' phase found among the trajectories (seed Fig. 2.3), else 0.
     """
-    from cartpend_ocp.portrait import plot_portrait
+    from cartpend_ocp.portrait import DEFAULT_THETA_RANGE, plot_portrait
 
     if force is None:
         force = raise_force_of(trajectories)
+    model = scenario.model.to_model()
+    window = portrait_window(trajectories, DEFAULT_THETA_RANGE)
     with mpl.rc_context(RC):
-        figure = plot_portrait(scenario.model.to_model(), force, trajectories=tuple(trajectories))
+        figure = plot_portrait(model, force, trajectories=tuple(trajectories), theta_range=window)
+        reach = max((np.max(np.abs(t.column("dtheta"))) for t in trajectories), default=0.0)
+        if reach > 0.95 * figure.axes[0].get_ylim()[1]:
+            wide = (-1.15 * reach, 1.15 * reach)
+            figure = plot_portrait(
+                model,
+                force,
+                trajectories=tuple(trajectories),
+                theta_range=window,
+                dtheta_range=wide,
+            )
+        _restyle_portrait(figure, trajectories, scenario)
         return save(figure, path)
+
+
+def portrait_window(
+    trajectories: Sequence[Trajectory], default: tuple[float, float], margin: float = 0.3
+) -> tuple[float, float]:
+    """Angle window [rad]: the portrait's default one, widened to hold every trajectory."""
+    lows = [default[0], *(t.column("theta").min() - margin for t in trajectories)]
+    highs = [default[1], *(t.column("theta").max() + margin for t in trajectories)]
+    return float(min(lows)), float(max(highs))
+
+
+def _restyle_portrait(figure: Figure, trajectories: Sequence[Trajectory], scenario) -> None:
+    """Give the trajectories' lines the styles of the other plots, sampled densely."""
+    ax = figure.axes[0]
+    by_label = {t.label: (t, trajectory_style(t, k)) for k, t in enumerate(trajectories)}
+    for line in ax.get_lines():
+        if line.get_label() not in by_label:
+            continue
+        trajectory, style = by_label[line.get_label()]
+        states = trajectory.state_at(dense_times(trajectory, 2000))
+        line.set_data(states[:, 1], states[:, 3])
+        line.set(**{**style, "linewidth": 2.4}, zorder=4)
+    ax.legend(loc="upper right", framealpha=0.9)
+    figure.suptitle(f"{scenario.name}: (θ, θ̇) phase portrait with the trajectories")
+    FigureCanvasAgg(figure)
 
 
 def raise_force_of(trajectories: Sequence[Trajectory]) -> float:
@@ -449,11 +551,30 @@ def load_run(run_dir: str | Path) -> Run:
     scenario = load_scenario(run_dir / "config.yaml")
     summary_file = run_dir / "summary.json"
     summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
-    optimal = _read_trajectory(run_dir / "trajectory.csv", "optimal")
-    analytic = _read_trajectory(run_dir / "analytic.csv", "analytic")
+    optimal = _read_trajectory(run_dir / "trajectory.csv", "optimal", scenario)
+    analytic = _read_trajectory(run_dir / "analytic.csv", "analytic", scenario)
     if analytic is not None:
         analytic = _with_phases(analytic, scenario, summary)
     return Run(run_dir, scenario, optimal, analytic, summary)
+
+
+def with_simulated_sampler(scenario: Scenario, trajectory: Trajectory) -> Trajectory:
+    """The trajectory sampled between its nodes by integrating the model (CVODES).
+
+    A trajectory read from CSV has lost its interpolant; holding each node's force from the
+    node's state reproduces the motion between the nodes (to the solver's defect), rather
+    than splines through the nodes.
+    """
+    from cartpend_ocp.simulate import integrate_intervals
+
+    model = scenario.model.to_model()
+    t, states, force = trajectory.t, trajectory.states, trajectory.force
+
+    def sample(times: np.ndarray) -> np.ndarray:
+        idx = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 1)
+        return integrate_intervals(model, states[idx], force[idx], times - t[idx])
+
+    return replace(trajectory, sampler=sample)
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
@@ -464,6 +585,8 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     The paths written, in that order.
     """
     run = load_run(run_dir)
+    if not run.trajectories:
+        return []
     plots = run.path / "plots"
     written = []
     for name, plot in (
@@ -477,23 +600,26 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     return written
 
 
-def _read_trajectory(path: Path, label: str) -> Trajectory | None:
-    return Trajectory.read_csv(path, label=label) if path.exists() else None
+def _read_trajectory(path: Path, label: str, scenario: Scenario) -> Trajectory | None:
+    if not path.exists():
+        return None
+    return with_simulated_sampler(scenario, Trajectory.read_csv(path, label=label))
 
 
 def _with_phases(analytic: Trajectory, scenario: Scenario, summary: dict) -> Trajectory:
     """The analytic trajectory with its phases: from summary.json, else recomputed."""
-    stored = summary.get("analytic", {}).get("phases")
+    stored = (summary.get("analytic") or {}).get("phases")
     if stored:
         phases = tuple(Phase(p["name"], float(p["start"]), float(p["end"])) for p in stored)
     else:
         phases = _recompute_phases(scenario)
-    return Trajectory(analytic.t, analytic.states, analytic.force, phases, analytic.label)
+    return replace(analytic, phases=phases)
 
 
 def _recompute_phases(scenario: Scenario) -> tuple[Phase, ...]:
     try:
         from cartpend_ocp.analytic import analytic_trajectory
-    except ImportError:
+
+        return analytic_trajectory(scenario).trajectory.phases
+    except (ImportError, ValueError):
         return ()
-    return analytic_trajectory(scenario).trajectory.phases
