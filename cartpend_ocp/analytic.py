@@ -5,6 +5,9 @@
    ``dtheta = 0``.
 2. **carry**: ``theta = theta_t`` and ``dtheta = 0`` are held exactly by the cart acceleration
    ``xdd = g tan(theta_t)``, i.e. ``F2 = (M+m) g tan(theta_t) + B_c(dx)`` (closed form).
+   Under the constant ``F2`` this rest point is a saddle of the theta-dynamics only when the
+   rod is raised beyond horizontal (the seed's case, Fig. 2.4); with the bob below the rail it
+   is a centre, and a small error in the switch makes a small oscillation, not a fall.
 3. **lower**: the same constant force ``F1`` again, for the raise's duration ``T1``.
 
 Why phase 3 uses the *same* force: without friction the equations of motion contain neither
