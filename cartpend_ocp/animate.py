@@ -83,7 +83,7 @@ class Scene:
         self.scenario = scenario
         self.trajectory = trajectory
         self.speed = speed
-        xlim, ylim = geometry_limits(scenario, [trajectory, *others], margin=0.09)
+        xlim, ylim = geometry_limits(scenario, [trajectory], margin=0.09)
         aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
         with mpl.rc_context(RC):
             self.figure = new_figure(9, 9 * aspect * 0.93 + 1.1, dpi=dpi, layout=None)
@@ -109,6 +109,8 @@ class Scene:
                 label=f"{style['label']} bob path",
             )
         style = trajectory_style(self.trajectory)
+        self._trace_t = dense_times(self.trajectory, 1500)
+        self._trace_bob = bob_path(self.scenario, self.trajectory.state_at(self._trace_t))
         self.trace = ax.plot(
             [], [], color=style["color"], linewidth=1.8, label=f"{style['label']} bob path so far"
         )[0]
@@ -157,8 +159,8 @@ class Scene:
         self.cart.set_xy((x - width / 2, -height / 2))
         self.rod.set_data([x, bob[0]], [0, bob[1]])
         self.bob.set_center(tuple(bob))
-        past = np.append(trajectory.t[trajectory.t < time], time)
-        self.trace.set_data(*bob_path(self.scenario, trajectory.state_at(past)).T)
+        past = self._trace_bob[self._trace_t < time]
+        self.trace.set_data(*np.vstack([past, bob]).T)
         self._show_force(x, float(trajectory.force_at(time)))
         elapsed = time - trajectory.t[0]
         suffix = "" if self.speed == 1 else f"  (speed ×{self.speed:g})"
