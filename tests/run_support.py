@@ -1,0 +1,84 @@
+"""Small scenarios and injectable solvers for the tests of the command line and batches.
+
+The solvers are module-level functions so that a worker process can unpickle them (the batch
+passes its ``sys.path`` on, so this module is found there too).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cartpend_ocp.config import Scenario
+
+SMALL: dict[str, Any] = {
+    "name": "small",
+    "model": {"cart_mass": 1.0, "pendulum_mass": 0.2, "rod_length": 0.3},
+    "limits": {"rail": [-0.5, 0.5], "force": 20.0},
+    "task": {
+        "start": {"x": -0.2, "theta": 3.141592653589793, "dx": 0.0, "dtheta": 0.0},
+        "goal": {"x": 0.2, "theta": 3.141592653589793, "dx": 0.0, "dtheta": 0.0},
+        "duration": {"min": 0.5, "max": 4.0},
+    },
+    "ocp": {"intervals": 20, "warm_start": "linear"},
+}
+"""A rest-to-rest transfer without obstacles: solved in well under a second."""
+
+SWEEP = {"model.pendulum_mass": [0.1, 0.2, 0.3], "task.goal.x": [0.1, 0.2]}
+"""Six small runs."""
+
+
+def small(**changes: Any) -> dict[str, Any]:
+    """A copy of :data:`SMALL` with top-level sections replaced."""
+    data = copy.deepcopy(SMALL)
+    data.update(copy.deepcopy(changes))
+    return data
+
+
+def write_yaml(path: Path, data: dict[str, Any]) -> Path:
+    """Write ``data`` as YAML to ``path``; returns ``path``."""
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def sweep_file(folder: Path, name: str = "sweep", sweep: dict | None = None) -> Path:
+    """A scenario file of :data:`SMALL` with a ``sweep:`` section (default :data:`SWEEP`)."""
+    return write_yaml(folder / f"{name}.yaml", small(name=name, sweep=sweep or SWEEP))
+
+
+def real_solve(scenario: Scenario) -> Any:
+    """The package's solver."""
+    from cartpend_ocp.optimise import solve_scenario
+
+    return solve_scenario(scenario)
+
+
+def slow_solve(scenario: Scenario) -> Any:
+    """The real solver after a pause, so that a test can interrupt a batch midway."""
+    time.sleep(1.5)
+    return real_solve(scenario)
+
+
+def misbehaving_solve(scenario: Scenario) -> Any:
+    """Fails by the pendulum mass: 0.1 raises, 0.2 exits, 0.3 is SIGKILLed, 0.4 hangs."""
+    mass = scenario.model.pendulum_mass
+    if mass == 0.1:
+        raise RuntimeError("injected failure for m = 0.1")
+    if mass == 0.2:
+        os._exit(3)
+    if mass == 0.3:
+        os.kill(os.getpid(), signal.SIGKILL)
+    if mass == 0.4:
+        time.sleep(60)
+    return real_solve(scenario)
+
+
+def raising_solve(scenario: Scenario) -> Any:
+    """Always raises."""
+    raise ValueError(f"injected failure in {scenario.name}")
