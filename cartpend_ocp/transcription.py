@@ -1,0 +1,368 @@
+"""Orthogonal direct collocation of the cart-pendulum task as a parametric NLP.
+
+Transcription
+-------------
+The horizon ``[0, T]`` is cut into ``N`` equal intervals of length ``h = T / N``. On interval
+``k`` the state is a Lagrange polynomial of degree ``d`` through the node state ``X[:, k]`` (at
+``tau = 0``) and ``d`` collocation states ``Xc`` (at CasADi's Radau or Legendre points
+``tau_1..tau_d``); the force ``U[k]`` is constant on the interval. The equations are
+
+* collocation: ``h f(Xc_j, U_k) = (Z C)_j`` with ``Z = [X_k, Xc]`` and ``C, D, B`` from
+  ``casadi.collocation_coeff``;
+* continuity: ``X[:, k+1] = Z D``;
+* objective: ``effort * sum_k h U_k^2 + time * T``, the exact integral of ``F^2`` for a force
+  held constant on each interval.
+
+Rail, force and duration limits, and the start and goal states, are *bounds* on the variables
+(``lbx``/``ubx``, filled in numerically at solve time): a free goal component is simply left
+unbounded. The final time ``T`` is a variable; a fixed duration gives it equal bounds.
+
+Obstacle clearance: one separating line per obstacle and interval
+-----------------------------------------------------------------
+The rod is the segment from the pivot ``(x, 0)`` to the bob ``(x + l sin theta, l cos theta)``.
+On each interval the rod is taken at its *hull points*: the node, every collocation point, the
+next node, and ``samples - 1`` further evenly spaced points on the collocation polynomial.
+For each obstacle and interval there is one line ``{z : a . z = b}`` with extra variables
+``a = (a_x, a_y)`` and ``b``:
+
+* ``a . a <= 1``;
+* both rod ends at every hull point on one side with margin: ``b - a . p >= c``;
+* the obstacle on the other side: ``a . v - b >= 0`` for each box vertex ``v``, or
+  ``a . centre - r - b >= 0`` for a circle.
+
+For any point ``p`` in the convex hull of those rod positions and any ``z`` in the obstacle,
+``a . (z - p) >= c``, hence ``|z - p| >= c / |a| >= c``: the rod keeps the clearance at every
+hull point *and* over the whole region it sweeps between them, except for the small bulge of
+the bob's arc beyond its chords (``l dtheta^2 / 8`` for a turn ``dtheta`` between hull
+points). This is why the line is shared by an interval: a line per point lets the rod cut an
+obstacle's corner between points (FINDINGS: ~1 cm at N = 100). Where one line cannot
+separate a whole interval's sweep (the rod wrapping round an obstacle within one interval),
+the constraint is conservative; a finer mesh removes that. For a single hull point the
+constraints are exact: when the rod and the obstacle are at least ``c`` apart, the separating
+hyperplane theorem gives a unit ``a`` achieving the margin. With ``c = 0`` the trivial line
+``a = 0, b = 0`` would pass, so the margin used is ``max(c, MIN_SEPARATION)``. The lines are
+initialised from the exact geometry of the warm start (:func:`separating_lines`).
+
+The rail is a bound on the nodes and collocation points, and a linear constraint at the
+further hull points.
+
+Everything a sweep changes - masses, length, gravity, friction, obstacle geometry, clearance,
+objective weights - is a CasADi parameter; the built :class:`CollocationProblem` depends only on
+its :class:`Structure` and can be solved many times.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from cartpend_ocp.config import Scenario
+from cartpend_ocp.model import CartPendulum, Friction
+from cartpend_ocp.obstacles import Box, Circle, Obstacle
+
+MIN_SEPARATION = 1e-6
+"""Least margin [m] used for the separating lines when the clearance is 0."""
+MODEL_PARAMETERS = 9
+"""M, m, l, g, b_cv, b_cc, b_pv, b_pc, eps."""
+OBSTACLE_PARAMETERS = 4
+"""Box: x_min, x_max, y_min, y_max; circle: x, y, radius, 0."""
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What fixes the shape of the NLP; everything else is a parameter or a bound.
+
+    Attributes
+    ----------
+    intervals : N, mesh intervals.
+    degree : d, collocation polynomial degree.
+    collocation : ``"radau"`` or ``"legendre"``.
+    obstacle_kinds : ``"box"`` or ``"circle"`` for each obstacle, in order.
+    samples : evenly spaced hull points per interval (besides the collocation points).
+    """
+
+    intervals: int
+    degree: int
+    collocation: str
+    obstacle_kinds: tuple[str, ...] = ()
+    samples: int = 8
+
+    @classmethod
+    def of(cls, scenario: Scenario, samples: int = 8) -> Structure:
+        """The structure a scenario needs."""
+        kinds = tuple(_kind(o) for o in scenario.obstacles.shapes())
+        ocp = scenario.ocp
+        return cls(ocp.intervals, ocp.degree, ocp.collocation, kinds, samples)
+
+    @property
+    def tau(self) -> np.ndarray:
+        """Collocation points (d,) in (0, 1]."""
+        return np.array(ca.collocation_points(self.degree, self.collocation))
+
+    @property
+    def extra_tau(self) -> np.ndarray:
+        """Hull points on the polynomial that are neither nodes nor collocation points."""
+        even = np.arange(1, self.samples) / self.samples
+        keep = np.min(np.abs(even[:, None] - self.tau[None, :]), axis=1) > 1e-9
+        extra = even[keep]
+        return extra if self.collocation == "radau" else np.append(extra, 1.0)
+
+    @property
+    def hull_tau(self) -> np.ndarray:
+        """All hull points of an interval in [0, 1], sorted."""
+        return np.sort(np.concatenate([[0.0], self.tau, self.extra_tau]))
+
+
+def scenario_parameters(scenario: Scenario) -> np.ndarray:
+    """The NLP parameter vector of a scenario: model, obstacles, margin, weights."""
+    mod, fr = scenario.model, scenario.model.friction
+    values = [mod.cart_mass, mod.pendulum_mass, mod.rod_length, mod.gravity]
+    values += [fr.cart_viscous, fr.cart_coulomb, fr.pendulum_viscous, fr.pendulum_coulomb]
+    values += [fr.smoothing]
+    for obstacle in scenario.obstacles.shapes():
+        values += list(_obstacle_numbers(obstacle))
+    values += [max(scenario.obstacles.clearance, MIN_SEPARATION)]
+    values += [scenario.ocp.objective.effort, scenario.ocp.objective.time]
+    return np.array(values, dtype=float)
+
+
+@dataclass(frozen=True)
+class Variables:
+    """The decision vector split into its parts (numpy).
+
+    Attributes
+    ----------
+    T : final time [s].
+    X : (4, N+1) node states.
+    Xc : (4, N d) collocation states, interval by interval.
+    U : (N,) force per interval [N].
+    L : (3 n_obstacles, N) separating lines ``(a_x, a_y, b)`` per obstacle and interval.
+    """
+
+    T: float
+    X: np.ndarray
+    Xc: np.ndarray
+    U: np.ndarray
+    L: np.ndarray
+
+    def vector(self) -> np.ndarray:
+        """The flat decision vector in the NLP's order."""
+        parts = [np.atleast_1d(self.T), self.X, self.Xc, self.U, self.L]
+        return np.concatenate([np.asarray(p, dtype=float).ravel(order="F") for p in parts])
+
+
+class CollocationProblem:
+    """The NLP of one :class:`Structure`, built once, solvable many times.
+
+    Attributes
+    ----------
+    structure : what the NLP was built for.
+    nlp : ``{"x", "p", "f", "g"}`` SX expressions.
+    unpack : casadi Function ``w -> (T, X, Xc, U, L)``.
+    build_seconds : time spent building the expressions [s].
+    """
+
+    def __init__(self, structure: Structure):
+        start = time.perf_counter()
+        self.structure = structure
+        self._build()
+        self.build_seconds = time.perf_counter() - start
+
+    # --- building ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        s = self.structure
+        N, d, n_obs = s.intervals, s.degree, len(s.obstacle_kinds)
+        T = ca.SX.sym("T")
+        X = ca.SX.sym("X", 4, N + 1)
+        Xc = ca.SX.sym("Xc", 4, N * d)
+        U = ca.SX.sym("U", 1, N)
+        L = ca.SX.sym("L", 3 * n_obs, N)
+        p = ca.SX.sym("p", MODEL_PARAMETERS + OBSTACLE_PARAMETERS * n_obs + 3)
+        interval = self._interval_function(p).map(N)
+        defects, ends, effort, rail, clear = interval(X[:, :N], Xc, U, T, p, L)
+        g = [ca.vec(defects), ca.vec(ends - X[:, 1:]), ca.vec(rail), ca.vec(clear)]
+        weights = p[-2:]
+        self.nlp = {
+            "x": ca.vertcat(T, ca.vec(X), ca.vec(Xc), ca.vec(U), ca.vec(L)),
+            "p": p,
+            "f": weights[0] * ca.sum2(effort) + weights[1] * T,
+            "g": ca.vertcat(*g),
+        }
+        self.unpack = ca.Function("unpack", [self.nlp["x"]], [T, X, Xc, U, L])
+
+    def _interval_function(self, p: ca.SX) -> ca.Function:
+        """Collocation equations, end state, effort, rail and clearance rows of one interval."""
+        s = self.structure
+        d, n_obs = s.degree, len(s.obstacle_kinds)
+        C, D, _ = (np.array(m) for m in ca.collocation_coeff(list(s.tau)))
+        xk, xc = ca.SX.sym("xk", 4), ca.SX.sym("xc", 4, d)
+        u, T = ca.SX.sym("u"), ca.SX.sym("T")
+        lines = ca.SX.sym("lines", 3 * n_obs)
+        h = T / s.intervals
+        model = _symbolic_model(p)
+        Z = ca.horzcat(xk, xc)
+        slopes = Z @ C
+        defects = ca.horzcat(*[h * model.rhs(xc[:, j], u) - slopes[:, j] for j in range(d)])
+        nodes = np.concatenate([[0.0], s.tau])
+        rail = Z[0, :] @ lagrange_basis(nodes, s.extra_tau).T
+        hull = Z @ lagrange_basis(nodes, s.hull_tau).T
+        clear = self._clearance_rows(p, hull, lines)
+        return ca.Function(
+            "interval", [xk, xc, u, T, p, lines], [defects, Z @ D, h * u**2, rail, clear]
+        )
+
+    def _clearance_rows(self, p: ca.SX, hull: ca.SX, lines: ca.SX) -> ca.SX:
+        """Separating-line rows for the rod at the hull points (see the module docstring)."""
+        length, margin = p[2], p[-3]
+        x, theta = hull[0, :], hull[1, :]
+        bob_x, bob_y = x + length * ca.sin(theta), length * ca.cos(theta)
+        rows = []
+        for j, kind in enumerate(self.structure.obstacle_kinds):
+            ax, ay, b = lines[3 * j], lines[3 * j + 1], lines[3 * j + 2]
+            geo = p[MODEL_PARAMETERS + OBSTACLE_PARAMETERS * j :][:OBSTACLE_PARAMETERS]
+            rows += [ax**2 + ay**2]
+            rows += [ca.vec(b - ax * x - margin), ca.vec(b - ax * bob_x - ay * bob_y - margin)]
+            rows += _far_side_rows(kind, geo, (ax, ay), b)
+        return ca.vertcat(*rows) if rows else ca.SX(0, 1)
+
+    # --- bounds -----------------------------------------------------------------------------
+    def bounds(self, scenario: Scenario) -> dict[str, np.ndarray]:
+        """``lbx, ubx, lbg, ubg`` for a scenario of this structure."""
+        s = self.structure
+        N, d = s.intervals, s.degree
+        lo, hi = _blank(s, -np.inf), _blank(s, np.inf)
+        rail, force = scenario.limits.rail, scenario.limits.force
+        duration = scenario.task.duration
+        lo.X[0], hi.X[0] = rail
+        lo.Xc[0], hi.Xc[0] = rail
+        lo.U[:], hi.U[:] = -force, force
+        lo.L[:], hi.L[:] = -1.0, 1.0
+        lo.L[2::3], hi.L[2::3] = -np.inf, np.inf
+        for column, state in ((0, scenario.task.start), (N, scenario.task.goal)):
+            for i, value in enumerate(state.values()):
+                if value is not None:
+                    lo.X[i, column] = hi.X[i, column] = value
+        n_dyn = 4 * N * d + 4 * N
+        n_rail = N * s.extra_tau.size
+        lbg_obs, ubg_obs = self._clearance_bounds()
+        lo_T = replace(lo, T=duration.min)
+        hi_T = replace(hi, T=duration.max)
+        return {
+            "lbx": lo_T.vector(),
+            "ubx": hi_T.vector(),
+            "lbg": np.concatenate([np.zeros(n_dyn), np.full(n_rail, rail[0]), lbg_obs]),
+            "ubg": np.concatenate([np.zeros(n_dyn), np.full(n_rail, rail[1]), ubg_obs]),
+        }
+
+    def _clearance_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        s = self.structure
+        points = s.hull_tau.size
+        lo, hi = [], []
+        for kind in s.obstacle_kinds:
+            far = _vertex_count(kind)
+            lo += [-np.inf] + [0.0] * (2 * points + far)
+            hi += [1.0] + [np.inf] * (2 * points + far)
+        per = np.array([lo, hi]).reshape(2, -1)
+        return np.tile(per[0], s.intervals), np.tile(per[1], s.intervals)
+
+    def split(self, w: np.ndarray) -> Variables:
+        """The decision vector ``w`` split into its parts."""
+        T, X, Xc, U, L = (np.array(v.full()) for v in self.unpack(w))
+        return Variables(float(T[0, 0]), X, Xc, U.ravel(), L)
+
+    def hull_times(self, T: float) -> np.ndarray:
+        """Times [s] (N, H) of each interval's hull points."""
+        s = self.structure
+        return (np.arange(s.intervals)[:, None] + s.hull_tau[None, :]) * (T / s.intervals)
+
+    def collocation_times(self, T: float) -> np.ndarray:
+        """Times [s] of the collocation points (N d,), interval by interval."""
+        s = self.structure
+        h = T / s.intervals
+        return ((np.arange(s.intervals)[:, None] + s.tau[None, :]) * h).ravel()
+
+
+def lagrange_basis(nodes: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Lagrange basis polynomials on ``nodes`` evaluated at ``u`` -> (len(u), len(nodes))."""
+    u = np.asarray(u, dtype=float).ravel()
+    out = np.ones((u.size, nodes.size))
+    for j, nj in enumerate(nodes):
+        for m, nm in enumerate(nodes):
+            if m != j:
+                out[:, j] *= (u - nm) / (nj - nm)
+    return out
+
+
+def separating_lines(
+    obstacles: tuple[Obstacle, ...], rod_length: float, states: np.ndarray, angles: int = 720
+) -> np.ndarray:
+    """Best separating lines ``(a_x, a_y, b)`` per obstacle for groups of rod states.
+
+    ``states`` (N, H, 4) holds the rod at the H hull points of each of N intervals. For each
+    unit normal ``a`` on a grid of ``angles`` directions the gap is ``min over the obstacle of
+    a.z - max over the group's rod ends of a.p``; the best direction is kept and ``b`` put
+    midway, so the lines are consistent with the states (feasible where the gap exceeds twice
+    the margin). Returns (3 n_obstacles, N).
+    """
+    phi = np.linspace(0.0, 2 * np.pi, angles, endpoint=False)
+    a = np.stack([np.cos(phi), np.sin(phi)])  # (2, A)
+    x, theta = states[..., 0], states[..., 1]
+    pivot = np.stack([x, 0 * x], -1)
+    bob = np.stack([x + rod_length * np.sin(theta), rod_length * np.cos(theta)], -1)
+    rod_side = np.maximum(pivot @ a, bob @ a).max(axis=1)  # (N, A)
+    out = []
+    for obstacle in obstacles:
+        far = _support_min(obstacle, a)  # (A,)
+        best = np.argmax(far[None, :] - rod_side, axis=1)
+        b = 0.5 * (far[best] + rod_side[np.arange(best.size), best])
+        out += [a[0, best], a[1, best], b]
+    return np.array(out).reshape(3 * len(obstacles), states.shape[0])
+
+
+# --- helpers ----------------------------------------------------------------------------------
+def _symbolic_model(p: ca.SX) -> CartPendulum:
+    friction = Friction(p[4], p[5], p[6], p[7], p[8])
+    return CartPendulum(p[0], p[1], p[2], gravity=p[3], friction=friction)
+
+
+def _kind(obstacle: Obstacle) -> str:
+    return "box" if isinstance(obstacle, Box) else "circle"
+
+
+def _vertex_count(kind: str) -> int:
+    return 4 if kind == "box" else 1
+
+
+def _obstacle_numbers(obstacle: Obstacle) -> tuple[float, float, float, float]:
+    if isinstance(obstacle, Box):
+        return (*obstacle.x, *obstacle.y)
+    return (*obstacle.center, obstacle.radius, 0.0)
+
+
+def _far_side_rows(kind: str, geo: ca.SX, a: tuple, b: ca.SX) -> list:
+    """``a . v - b`` for each box vertex ``v``, or ``a . centre - r - b`` for a circle."""
+    if kind == "box":
+        corners = ((0, 2), (1, 2), (1, 3), (0, 3))
+        return [a[0] * geo[i] + a[1] * geo[j] - b for i, j in corners]
+    return [a[0] * geo[0] + a[1] * geo[1] - geo[2] - b]
+
+
+def _support_min(obstacle: Obstacle, a: np.ndarray) -> np.ndarray:
+    """``min over the obstacle of a . z`` for unit normals ``a`` (2, A)."""
+    if isinstance(obstacle, Circle):
+        return np.asarray(obstacle.center) @ a - obstacle.radius
+    return np.min(obstacle.vertices @ a, axis=0)
+
+
+def _blank(s: Structure, value: float) -> Variables:
+    n_obs = len(s.obstacle_kinds)
+    return Variables(
+        value,
+        np.full((4, s.intervals + 1), value),
+        np.full((4, s.intervals * s.degree), value),
+        np.full(s.intervals, value),
+        np.full((3 * n_obs, s.intervals), value),
+    )
