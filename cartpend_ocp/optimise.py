@@ -1,0 +1,213 @@
+"""Solve a scenario: build the collocation NLP, warm-start it, run Ipopt, verify the result.
+
+:func:`solve_scenario` is the entry point; it never raises for a solver failure but returns a
+:class:`Solution` whose ``status`` is ``solved`` only when Ipopt converged *and* the
+independent verification (:mod:`cartpend_ocp.verify`) passed.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from cartpend_ocp.config import Scenario
+from cartpend_ocp.guess import initial_variables, make_guess
+from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.transcription import (
+    CollocationProblem,
+    Structure,
+    Variables,
+    lagrange_basis,
+    scenario_parameters,
+)
+from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
+
+DEFAULT_WALL_TIME = 120.0
+"""Ipopt's ``max_wall_time`` [s] per attempt unless ``solver.ipopt`` sets it."""
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+STATUS_OF = {
+    "Infeasible_Problem_Detected": "infeasible",
+    "Maximum_Iterations_Exceeded": "max_iter",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """The outcome of one solve.
+
+    Attributes
+    ----------
+    status : ``solved``, ``infeasible``, ``max_iter`` or ``failed``.
+    message : one line explaining the status.
+    trajectory : the result on the mesh nodes, labelled ``optimal``, its ``sampler`` the
+        collocation polynomial; ``None`` when no solve was attempted.
+    objective : ``effort * integral F^2 dt + time * T`` [N^2 s, s weighted].
+    final_time : T [s].
+    iterations : Ipopt iterations.
+    solve_seconds : wall time of the Ipopt call [s].
+    build_seconds : time to build the NLP and the solver [s].
+    stats : Ipopt's statistics (return status, timings per function...).
+    verification : the independent check of ``trajectory``.
+    warm_start : the guess's name.
+    log : Ipopt's printed output.
+    """
+
+    status: str
+    message: str
+    trajectory: Trajectory | None = None
+    objective: float = float("nan")
+    final_time: float = float("nan")
+    iterations: int = 0
+    solve_seconds: float = 0.0
+    build_seconds: float = 0.0
+    stats: dict[str, Any] = field(default_factory=dict, repr=False)
+    verification: Verification | None = None
+    warm_start: str = ""
+    log: str = field(default="", repr=False)
+
+    @property
+    def solved(self) -> bool:
+        """True for a verified, converged solve."""
+        return self.status == "solved"
+
+
+def solve_scenario(
+    scenario: Scenario,
+    *,
+    guess: Trajectory | str | None = None,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+) -> Solution:
+    """Plan the scenario's trajectory.
+
+    Parameters
+    ----------
+    scenario : the task, limits, obstacles and settings.
+    guess : a trajectory, ``"analytic"``, ``"linear"`` or a ``trajectory.csv`` path;
+        default: ``scenario.ocp.warm_start``.
+    tolerances : what the verification accepts.
+    """
+    name = _guess_name(scenario, guess)
+    try:
+        start = make_guess(scenario, guess)
+    except Exception as err:  # a guess that cannot be made is a failed solve, not a crash
+        return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
+    problem = CollocationProblem(Structure.of(scenario))
+    return solve_problem(problem, scenario, start, name, tolerances)
+
+
+def solve_problem(
+    problem: CollocationProblem,
+    scenario: Scenario,
+    guess: Trajectory,
+    name: str = "",
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+) -> Solution:
+    """Solve an already built problem for a scenario of its structure from ``guess``."""
+    built = time.perf_counter()
+    log_path = _log_path()
+    solver = ca.nlpsol("ocp", "ipopt", problem.nlp, _options(scenario, log_path))
+    build_seconds = problem.build_seconds + time.perf_counter() - built
+    w0 = initial_variables(problem, scenario, guess).vector()
+    begin = time.perf_counter()
+    result = solver(x0=w0, p=scenario_parameters(scenario), **problem.bounds(scenario))
+    solve_seconds = time.perf_counter() - begin
+    stats = _plain(solver.stats())
+    variables = problem.split(np.asarray(result["x"]).ravel())
+    trajectory = optimal_trajectory(problem, variables)
+    check = verify(scenario, trajectory, tolerances)
+    status, message = _status(stats, check)
+    return Solution(
+        status=status,
+        message=message,
+        trajectory=trajectory,
+        objective=float(result["f"]),
+        final_time=variables.T,
+        iterations=int(stats.get("iter_count", 0)),
+        solve_seconds=solve_seconds,
+        build_seconds=build_seconds,
+        stats=stats,
+        verification=check,
+        warm_start=name,
+        log=_read_log(log_path),
+    )
+
+
+def optimal_trajectory(problem: CollocationProblem, v: Variables) -> Trajectory:
+    """The solution on the nodes, with the collocation polynomial as its sampler."""
+    s = problem.structure
+    N, d = s.intervals, s.degree
+    h = v.T / N
+    t = np.linspace(0.0, v.T, N + 1)
+    taus = np.concatenate([[0.0], s.tau])
+    coeffs = np.stack([np.hstack([v.X[:, [k]], v.Xc[:, k * d : (k + 1) * d]]) for k in range(N)])
+
+    def sampler(times: np.ndarray) -> np.ndarray:
+        k = np.clip((np.asarray(times) / h).astype(int), 0, N - 1)
+        basis = lagrange_basis(taus, np.asarray(times) / h - k)  # (K, d+1)
+        return np.einsum("kij,kj->ki", coeffs[k], basis)
+
+    force = np.append(v.U, v.U[-1])
+    return Trajectory(t, v.X.T, force, label="optimal", sampler=sampler)
+
+
+def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:
+    ipopt = str(stats.get("return_status", "unknown"))
+    if ipopt in CONVERGED:
+        if check.passed:
+            return "solved", f"Ipopt: {ipopt}; verified (max defect {check.max_defect:.2g})"
+        return "failed", f"Ipopt: {ipopt}, but verification failed: " + "; ".join(check.problems)
+    return STATUS_OF.get(ipopt, "failed"), f"Ipopt: {ipopt}"
+
+
+def _options(scenario: Scenario, log_path: str) -> dict[str, Any]:
+    ipopt = {
+        "max_iter": scenario.solver.max_iter,
+        "tol": scenario.solver.tol,
+        "print_level": 0,
+        "output_file": log_path,
+        "file_print_level": 5,
+        "max_wall_time": DEFAULT_WALL_TIME,
+        "honor_original_bounds": "yes",
+        "sb": "yes",
+    }
+    ipopt.update(scenario.solver.ipopt)
+    return {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
+
+
+def _guess_name(scenario: Scenario, guess: Trajectory | str | None) -> str:
+    if isinstance(guess, Trajectory):
+        return guess.label or "trajectory"
+    return str(scenario.ocp.warm_start if guess is None else guess)
+
+
+def _log_path() -> str:
+    handle, path = tempfile.mkstemp(prefix="ipopt-", suffix=".txt")
+    os.close(handle)
+    return path
+
+
+def _read_log(path: str) -> str:
+    try:
+        with open(path) as f:
+            return f.read()
+    finally:
+        os.unlink(path)
+
+
+def _plain(stats: dict[str, Any]) -> dict[str, Any]:
+    """Ipopt's statistics without the per-iteration arrays' casadi types."""
+    out = {}
+    for key, value in stats.items():
+        if isinstance(value, dict):
+            out[key] = _plain(value)
+        elif isinstance(value, bool | int | float | str):
+            out[key] = value
+        elif isinstance(value, list | tuple):
+            out[key] = [float(x) if isinstance(x, int | float) else x for x in value]
+    return out
