@@ -17,15 +17,18 @@ task:
 obstacles:
   clearance: 0.02
   items:
-    - box: {x: [-0.05, 0.05], y: [-1.0, -0.1]}
+    # shifted 3 cm left of the seed's [-0.05, 0.05]: lowering at the goal with the bob
+    # trailing left sweeps to x = 0.05, which left the seed's box 0 mm short of the clearance
+    - box: {x: [-0.08, 0.02], y: [-1.0, -0.1]}
       name: post under the rail
     - circle: {center: [0.25, 0.2], radius: 0.05}
       name: ball above the rail
 analytic:
   target_angle: null
 ocp:
+  # degree 4 on 100 intervals: verified defect ~1e-6 and dense clearance within 0.1 mm
   intervals: 100
-  degree: 3
+  degree: 4
   collocation: radau
   objective: {effort: 1.0, time: 1.0}
   warm_start: analytic

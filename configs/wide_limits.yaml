@@ -1,0 +1,35 @@
+# Limits wide enough for the seed's analytic three-phase trajectory to be feasible: a long
+# rail, a generous force limit, and a goal where the analytic trajectory (target angle 4.15)
+# ends: x = 2.256 m with the pendulum hanging at rest, the cart's speed left free (the
+# analytic trajectory does not stop the cart). Re-check the goal x if analytic.py changes.
+# The comparison test checks that the optimum is no worse than the analytic trajectory here.
+name: wide-limits
+model:
+  cart_mass: 1.0
+  pendulum_mass: 0.2
+  rod_length: 0.3
+  gravity: 9.81
+  pulley_radius: 0.028
+limits:
+  rail: [-1.0, 5.0]
+  force: 50.0
+task:
+  start: {x: -0.35, theta: 3.141592653589793, dx: 0.0, dtheta: 0.0}
+  goal: {x: 2.25617582, theta: 3.141592653589793, dx: null, dtheta: 0.0}
+  duration: {min: 0.5, max: 6.0}
+obstacles:
+  clearance: 0.02
+  items:
+    - box: {x: [-0.05, 0.05], y: [-1.0, -0.2]}
+      name: post under the rail
+analytic:
+  target_angle: 4.15   # raised 1.01 rad: the whole rod clears the post by 32 mm
+ocp:
+  intervals: 60
+  degree: 4
+  collocation: radau
+  objective: {effort: 1.0, time: 1.0}
+  warm_start: analytic
+solver:
+  max_iter: 3000
+  tol: 1.0e-8

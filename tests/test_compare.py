@@ -1,0 +1,76 @@
+"""Analytic versus optimal on the same scenario, and the summary.json body."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cartpend_ocp.analytic import analytic_trajectory
+from cartpend_ocp.compare import compare, objective_of, summarise
+from cartpend_ocp.config import load_scenario
+from cartpend_ocp.optimise import solve_scenario
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+@pytest.fixture(scope="module")
+def wide():
+    scenario = load_scenario(CONFIGS / "wide_limits.yaml")
+    return scenario, solve_scenario(scenario), analytic_trajectory(scenario)
+
+
+def test_optimum_no_worse_where_analytic_is_feasible(wide):
+    scenario, solution, analytic = wide
+    assert solution.status == "solved", solution.message
+    side = compare(scenario, solution.trajectory, analytic.trajectory)
+    assert side["analytic"]["feasible"], side["analytic"]["problems"]
+    assert side["optimal"]["feasible"]
+    assert side["optimal"]["objective"] <= side["analytic"]["objective"]
+    assert side["optimal"]["objective"] == pytest.approx(solution.objective, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_optimum_satisfies_every_limit_the_analytic_one_violates():
+    scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
+    solution = solve_scenario(scenario)
+    analytic = analytic_trajectory(scenario)
+    side = compare(scenario, solution.trajectory, analytic.trajectory)
+    violated = [k for k, v in side["analytic"]["violations"].items() if v > 1e-4]
+    assert "rail" in violated
+    for key in violated:
+        assert side["optimal"]["violations"][key] <= 1e-4, key
+
+
+def test_summary_is_json_with_contract_fields(wide):
+    scenario, solution, analytic = wide
+    body = summarise(scenario, solution, analytic)
+    text = json.dumps(body, allow_nan=False)
+    back = json.loads(text)
+    for key in (
+        "name",
+        "status",
+        "objective",
+        "final_time",
+        "iterations",
+        "solve_seconds",
+        "max_abs_force",
+        "min_clearance",
+        "rail_margin",
+        "verification",
+        "analytic",
+    ):
+        assert key in back
+    assert back["verification"]["max_defect"] == solution.verification.max_defect
+    assert back["analytic"]["objective"] == pytest.approx(
+        objective_of(scenario, analytic.trajectory)
+    )
+
+
+def test_summary_of_a_failed_solve_has_nulls(wide):
+    scenario, _, analytic = wide
+    failed = solve_scenario(scenario, guess="/nonexistent.csv")
+    body = summarise(scenario, failed, analytic)
+    json.dumps(body, allow_nan=False)
+    assert body["status"] == "failed" and body["objective"] is None
