@@ -298,11 +298,20 @@ def plot_geometry(
 def geometry_limits(
     scenario: Scenario, trajectories: Sequence[Trajectory], margin: float = 0.06
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Axis limits [m] holding the rail, the rod's reach and every cart position."""
+    """Axis limits [m] holding every cart position, the rod's reach and the near rail ends.
+
+    A rail end far from all motion (more than ``max(2 l, span / 4)`` away) is left out of
+    view, so a long rail does not shrink the picture of a short move.
+    """
     length = scenario.model.rod_length
-    xs = [*scenario.limits.rail]
+    xs = [scenario.task.start.x]
     for trajectory in trajectories:
         xs.extend([trajectory.states[:, 0].min(), trajectory.states[:, 0].max()])
+    if not trajectories:
+        xs.extend(scenario.limits.rail)
+    near = max(2 * length, (max(xs) - min(xs)) / 4)
+    low, high = min(xs), max(xs)
+    xs.extend(end for end in scenario.limits.rail if low - near <= end <= high + near)
     reach = length + margin
     return (min(xs) - reach, max(xs) + reach), (-reach, reach)
 
@@ -320,6 +329,7 @@ def draw_scene(ax: Axes, scenario: Scenario, xlim, ylim) -> None:
             ax.add_patch(
                 _obstacle_patch(shape, clearance, label="clearance zone" if first else None)
             )
+    _draw_goal(ax, scenario)
     low, high = scenario.limits.rail
     ax.plot(
         [low, high],
@@ -339,6 +349,24 @@ def draw_scene(ax: Axes, scenario: Scenario, xlim, ylim) -> None:
         markeredgewidth=2.5,
         color=RAIL_COLOR,
         zorder=2,
+    )
+
+
+def _draw_goal(ax: Axes, scenario: Scenario) -> None:
+    """The goal's bob position (where the goal fixes x and theta) as a hollow diamond."""
+    goal = scenario.task.goal
+    if goal.x is None or goal.theta is None:
+        return
+    bob = bob_path(scenario, np.array([[goal.x, goal.theta, 0.0, 0.0]]))[0]
+    ax.plot(
+        *bob,
+        "D",
+        markerfacecolor="none",
+        markeredgecolor="#1b7837",
+        markersize=13,
+        markeredgewidth=2,
+        zorder=7,
+        label="goal",
     )
 
 
