@@ -55,6 +55,10 @@ CSV_FIGURES = (
 then ``seconds`` (the run's wall time) and ``message``."""
 
 
+CONNECT_TIMEOUT = "10s"
+"""How long to try reaching a Dask scheduler."""
+
+
 @dataclass(frozen=True)
 class Outcome:
     """A run of the batch, finished now or found complete (``skipped``)."""
@@ -234,11 +238,12 @@ class SchedulerError(RuntimeError):
     """The Dask scheduler cannot be reached."""
 
 
-def connect(address: str, timeout: str = "20s") -> Any:
+def connect(address: str, timeout: str | None = None) -> Any:
     """A Dask client of the scheduler at ``address``; raises :class:`SchedulerError`."""
     distributed = import_distributed()
     try:
-        return distributed.Client(address, timeout=timeout, set_as_default=False)
+        wait = timeout or CONNECT_TIMEOUT
+        return distributed.Client(address, timeout=wait, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         raise SchedulerError(f"--scheduler {address}: cannot connect ({err})") from None
 
@@ -248,7 +253,7 @@ def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, r
     stop = f"cartpend-ocp-stop-{secrets.token_hex(4)}"
     futures = {_submit(client, run, tasks, timeout, stop): run for run in todo}
     try:
-        for future in distributed.as_completed(list(futures)):
+        for future in distributed.as_completed(list(futures), loop=client.loop):
             report(_receive(futures[future], future, out))
     except BaseException:
         distributed.Event(stop, client=client).set()

@@ -25,7 +25,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    signal.signal(signal.SIGTERM, _interrupt)
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM cleans up as Ctrl-C does
     try:
         return args.command(args)
     except BadInputError as err:
@@ -41,6 +41,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: internal error: {type(err).__name__}: {err}", file=sys.stderr)
         print(f"{PROG}: (set CARTPEND_OCP_DEBUG=1 to see the traceback)", file=sys.stderr)
         return NOT_VERIFIED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _interrupt(signum: int, frame: Any) -> None:

@@ -30,6 +30,15 @@ SMALL: dict[str, Any] = {
 }
 """A rest-to-rest transfer without obstacles: solved in well under a second."""
 
+OBSTACLES = {
+    "clearance": 0.02,
+    "items": [
+        {"box": {"x": [-0.05, 0.05], "y": [-1.0, -0.1]}, "name": "post under the rail"},
+        {"circle": {"center": [0.25, 0.2], "radius": 0.05}, "name": "ball above the rail"},
+    ],
+}
+"""The seed's kind of course: a post under the rail, a ball above it."""
+
 SWEEP = {"model.pendulum_mass": [0.1, 0.2, 0.3], "task.goal.x": [0.1, 0.2]}
 """Six small runs."""
 
@@ -38,6 +47,13 @@ def small(**changes: Any) -> dict[str, Any]:
     """A copy of :data:`SMALL` with top-level sections replaced."""
     data = copy.deepcopy(SMALL)
     data.update(copy.deepcopy(changes))
+    return data
+
+
+def course() -> dict[str, Any]:
+    """:data:`SMALL` on the rail ``[-0.5, 0.5]`` from -0.35 to 0.35, past :data:`OBSTACLES`."""
+    data = small(obstacles=OBSTACLES)
+    data["task"]["start"]["x"], data["task"]["goal"]["x"] = -0.35, 0.35
     return data
 
 

@@ -10,12 +10,12 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from run_support import SMALL, small, write_yaml
+from run_support import SMALL, course, small, write_yaml
 
 from cartpend_ocp.config import Scenario, ScenarioError, load_scenario, parse_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-COURSE = yaml.safe_load((CONFIGS / "obstacle_course.yaml").read_text())
+COURSE = course()
 
 
 def problems_of(data: dict) -> list[str]:
@@ -53,7 +53,7 @@ def test_defaults_are_filled_in():
 
 
 def test_resolved_yaml_round_trips():
-    scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
+    scenario = parse_scenario(COURSE)
     again = parse_scenario(yaml.safe_load(scenario.to_yaml()))
     assert again == scenario
     assert again.to_dict() == scenario.to_dict()

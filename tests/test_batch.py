@@ -1,0 +1,228 @@
+"""Batches: every run in its own worker, failures kept to their run, resume, Dask."""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from run_support import misbehaving_solve, raising_solve, real_solve, small, sweep_file, write_yaml
+
+from cartpend_ocp.batch import run_batch
+from cartpend_ocp.rundir import read_summary
+from cartpend_ocp.sweep import collect_runs, load_runs
+
+TESTS = Path(__file__).resolve().parent
+TIMING = {"seconds", "solve_seconds"}
+
+
+def rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def complete_runs(out: Path) -> dict[str, int]:
+    """Run directories under ``out`` with the inode of their summary.json."""
+    found = {}
+    for path in out.iterdir():
+        if path.is_dir() and not path.name.startswith(".") and (path / "summary.json").exists():
+            found[path.name] = (path / "summary.json").stat().st_ino
+    return found
+
+
+def hidden(out: Path) -> list[str]:
+    return [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory) -> Path:
+    return sweep_file(tmp_path_factory.mktemp("sweep"))
+
+
+@pytest.fixture(scope="module")
+def local_batch(sweep: Path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("local")
+    result = run_batch(collect_runs([sweep]), out, 2, solve_fn=real_solve, plots=False)
+    return out, result
+
+
+def test_every_run_is_written_and_summarised(local_batch):
+    out, result = local_batch
+    assert result.total == 6 and result.all_solved and not result.interrupted
+    assert len(complete_runs(out)) == 6 and hidden(out) == []
+    table = rows(out / "summary.csv")
+    assert [r["name"] for r in table] == [
+        run.name for run in load_runs(result.outcomes[0].run.source)
+    ]
+    for row in table:
+        summary = read_summary(out / row["name"])
+        assert row["status"] == summary["status"] == "solved"
+        assert float(row["final_time"]) == summary["final_time"]
+        assert float(row["objective"]) == summary["objective"]
+        assert int(row["iterations"]) == summary["iterations"]
+        assert float(row["model.pendulum_mass"]) == summary["run"]["sweep"]["model.pendulum_mass"]
+        assert (out / row["name"] / "trajectory.csv").exists()
+        assert (out / row["name"] / "config.yaml").exists()
+
+
+def test_a_complete_batch_is_skipped_and_a_changed_run_redone(local_batch, sweep):
+    out, first = local_batch
+    before = complete_runs(out)
+    again = run_batch(collect_runs([sweep]), out, 2, solve_fn=raising_solve, plots=False)
+    assert all(o.skipped for o in again.outcomes) and complete_runs(out) == before
+
+
+def test_failures_stay_in_their_run_and_are_recorded(tmp_path: Path):
+    path = sweep_file(tmp_path, "bad", {"model.pendulum_mass": [0.1, 0.2, 0.3, 0.4, 0.5]})
+    out = tmp_path / "out"
+    result = run_batch(
+        collect_runs([path]), out, 2, solve_fn=misbehaving_solve, timeout=4.0, plots=False
+    )
+    by_mass = {o.run.swept["model.pendulum_mass"]: o for o in result.outcomes}
+    errors = {m: o.summary["run"]["error"] for m, o in by_mass.items()}
+    assert errors[0.1] == {
+        "kind": "exception",
+        "message": "RuntimeError: injected failure for m = 0.1",
+    }
+    assert errors[0.2]["kind"] == "crash" and "exited with code 3" in errors[0.2]["message"]
+    assert errors[0.3]["kind"] == "crash" and "SIGKILL" in errors[0.3]["message"]
+    assert errors[0.4] == {"kind": "timeout", "message": "timed out after 4 s and was killed"}
+    assert errors[0.5] is None and by_mass[0.5].status == "solved"
+    assert [o.status for o in result.outcomes].count("failed") == 4
+    assert "injected failure" in (by_mass[0.1].path / "solve.log").read_text()
+    for outcome in result.outcomes:
+        assert read_summary(outcome.path)["status"] == outcome.status
+        assert (outcome.path / "config.yaml").exists()
+    assert {r["name"]: r["status"] for r in rows(out / "summary.csv")} == {
+        o.run.name: o.status for o in result.outcomes
+    }
+    assert hidden(out) == []
+
+
+def _start_batch(sweep: Path, out: Path, *args: str) -> subprocess.Popen:
+    """``cartpend-ocp batch`` in a process, its solver slowed so it can be stopped midway."""
+    script = (
+        "import sys, cartpend_ocp.batch as b, run_support\n"
+        "real = b.run_batch\n"
+        "b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.slow_solve, **k)\n"
+        "from cartpend_ocp.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    command = [sys.executable, "-c", script, "batch", str(sweep), "--out", str(out), *args]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), *sys.path])}
+    return subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True
+    )
+
+
+def _wait_for_runs(out: Path, count: int, limit: float = 60.0) -> None:
+    began = time.monotonic()
+    while not (out.exists() and len(complete_runs(out)) >= count):
+        assert time.monotonic() - began < limit, "the batch did not get going"
+        time.sleep(0.1)
+
+
+def test_a_killed_batch_resumes_with_the_missing_runs_only(sweep: Path, tmp_path: Path):
+    out = tmp_path / "out"
+    batch = _start_batch(sweep, out, "--workers", "2", "--no-plots", "--no-progress")
+    _wait_for_runs(out, 2)
+    batch.kill()
+    batch.communicate()
+    time.sleep(1.0)  # the orphaned workers notice and exit
+    done = complete_runs(out)
+    assert 2 <= len(done) < 6
+    resumed = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cartpend_ocp",
+            "batch",
+            str(sweep),
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{len(done)} runs already complete" in resumed.stderr
+    after = complete_runs(out)
+    assert len(after) == 6 and {k: after[k] for k in done} == done
+    assert hidden(out) == [] and len(rows(out / "summary.csv")) == 6
+    assert f"batch: 6 of 6 runs: 6 solved ({len(done)} already complete)" in resumed.stdout
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(sweep: Path, tmp_path: Path):
+    out = tmp_path / "out"
+    batch = _start_batch(sweep, out, "--workers", "2", "--no-plots")
+    _wait_for_runs(out, 1)
+    batch.send_signal(signal.SIGINT)
+    stdout, stderr = batch.communicate(timeout=30)
+    assert batch.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    done = complete_runs(out)
+    assert 1 <= len(done) < 6 and hidden(out) == []
+    assert sorted(r["name"] for r in rows(out / "summary.csv")) == sorted(done)
+    assert "interrupted: finished runs are kept" in stdout
+
+
+# --- Dask ----------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as local:
+        yield local
+
+
+def test_a_dask_cluster_gives_the_same_summary(cluster, local_batch, sweep: Path, tmp_path: Path):
+    out, _ = local_batch
+    result = run_batch(
+        collect_runs([sweep]),
+        tmp_path,
+        solve_fn=real_solve,
+        plots=False,
+        scheduler=cluster.scheduler_address,
+    )
+    assert result.all_solved and len(complete_runs(tmp_path)) == 6 and hidden(tmp_path) == []
+    here, there = rows(out / "summary.csv"), rows(tmp_path / "summary.csv")
+    assert [r["name"] for r in here] == [r["name"] for r in there]
+    for mine, theirs in zip(here, there, strict=True):
+        for key in set(mine) - TIMING:
+            try:
+                assert math.isclose(float(mine[key]), float(theirs[key]), rel_tol=1e-9), key
+            except ValueError:
+                assert mine[key] == theirs[key], key
+
+
+def test_a_failure_on_dask_is_recorded_and_the_batch_goes_on(cluster, tmp_path: Path):
+    runs = load_runs(write_yaml(tmp_path / "one.yaml", small(name="fails")))
+    result = run_batch(
+        runs,
+        tmp_path / "out",
+        solve_fn=raising_solve,
+        plots=False,
+        scheduler=cluster.scheduler_address,
+    )
+    (outcome,) = result.outcomes
+    assert outcome.status == "failed"
+    assert outcome.summary["run"]["error"]["message"] == "ValueError: injected failure in fails"
+    assert json.loads((outcome.path / "summary.json").read_text())["status"] == "failed"
