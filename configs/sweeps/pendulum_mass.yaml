@@ -1,5 +1,5 @@
 # A small sweep: a rest-to-rest transfer along the rail, no obstacles, for three pendulum
-# masses and two force limits (six runs, a few seconds in all).
+# masses and a tight and a loose force limit (six runs, a few seconds in all).
 #   cartpend-ocp batch configs/sweeps/pendulum_mass.yaml --workers 2
 name: transfer
 model:
@@ -18,4 +18,4 @@ ocp:
   warm_start: linear
 sweep:
   model.pendulum_mass: [0.1, 0.2, 0.4]
-  limits.force: [5.0, 20.0]
+  limits.force: [0.6, 20.0]
