@@ -89,7 +89,7 @@ class Scene:
             self.figure = new_figure(9, 9 * aspect * 0.93 + 1.1, dpi=dpi, layout=None)
             self.ax: Axes = self.figure.add_subplot()
             self._build(xlim, ylim, others)
-            self.figure.tight_layout(rect=(0, 0.5 / self.figure.get_figheight(), 1, 1))
+            self.figure.tight_layout(rect=(0, 0.6 / self.figure.get_figheight(), 1, 1))
         self.decimals = 2
 
     def _build(self, xlim, ylim, others: Sequence[Trajectory]) -> None:
@@ -146,7 +146,7 @@ class Scene:
             family="monospace",
             zorder=11,
         )
-        self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=9)
+        self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=9)
         ax.set_title(f"{self.scenario.name}: {style['label']} trajectory")
 
     def show(self, time: float) -> None:
