@@ -11,6 +11,7 @@ import argparse
 import os
 import signal
 import sys
+import textwrap
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -78,7 +79,7 @@ def _command(commands, name: str, help: str, examples: Sequence[str], run: Calla
     sub = commands.add_parser(
         name,
         help=help,
-        description=help,
+        description=textwrap.fill(help, 88),
         epilog=_examples(*examples),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -117,8 +118,9 @@ def _add_batch(commands) -> None:
     sub = _command(
         commands,
         "batch",
-        "Solve many scenarios (files, folders, sweeps), each in its own worker process; "
-        "runs already complete in OUT are skipped, so an interrupted batch resumes.",
+        "Solve many scenarios (files, folders, sweeps), each in its own worker process, "
+        "into OUT/<run>/ and OUT/summary.csv; runs already complete in OUT are skipped, so "
+        "an interrupted batch resumes.",
         [
             "batch configs/sweeps/pendulum_mass.yaml --workers 4",
             "batch configs/ --out runs --timeout 300",
@@ -186,9 +188,8 @@ def _add_portrait(commands) -> None:
 
 
 def _add_out(sub) -> None:
-    sub.add_argument(
-        "--out", type=Path, default=Path("runs"), metavar="DIR", help="output folder (runs)"
-    )
+    help = "output folder (default: runs)"
+    sub.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help=help)
 
 
 def _add_json(sub) -> None:

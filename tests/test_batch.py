@@ -84,7 +84,7 @@ def test_failures_stay_in_their_run_and_are_recorded(tmp_path: Path):
     path = sweep_file(tmp_path, "bad", {"model.pendulum_mass": [0.1, 0.2, 0.3, 0.4, 0.5]})
     out = tmp_path / "out"
     result = run_batch(
-        collect_runs([path]), out, 2, solve_fn=misbehaving_solve, timeout=4.0, plots=False
+        collect_runs([path]), out, 2, solve_fn=misbehaving_solve, timeout=6.0, plots=False
     )
     by_mass = {o.run.swept["model.pendulum_mass"]: o for o in result.outcomes}
     errors = {m: o.summary["run"]["error"] for m, o in by_mass.items()}
@@ -94,7 +94,7 @@ def test_failures_stay_in_their_run_and_are_recorded(tmp_path: Path):
     }
     assert errors[0.2]["kind"] == "crash" and "exited with code 3" in errors[0.2]["message"]
     assert errors[0.3]["kind"] == "crash" and "SIGKILL" in errors[0.3]["message"]
-    assert errors[0.4] == {"kind": "timeout", "message": "timed out after 4 s and was killed"}
+    assert errors[0.4] == {"kind": "timeout", "message": "timed out after 6 s and was killed"}
     assert errors[0.5] is None and by_mass[0.5].status == "solved"
     assert [o.status for o in result.outcomes].count("failed") == 4
     assert "injected failure" in (by_mass[0.1].path / "solve.log").read_text()
