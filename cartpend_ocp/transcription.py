@@ -43,8 +43,8 @@ hyperplane theorem gives a unit ``a`` achieving the margin. With ``c = 0`` the t
 ``a = 0, b = 0`` would pass, so the margin used is ``max(c, MIN_SEPARATION)``. The lines are
 initialised from the exact geometry of the warm start (:func:`separating_lines`).
 
-The rail is a bound on the nodes and collocation points, and a linear constraint at the
-further hull points.
+The rail is a bound on the nodes and collocation points and, with obstacles only, a linear
+constraint at the further hull points.
 
 Everything a sweep changes - masses, length, gravity, friction, obstacle geometry, clearance,
 objective weights - is a CasADi parameter; the built :class:`CollocationProblem` depends only on
@@ -111,9 +111,28 @@ class Structure:
         return extra if self.collocation == "radau" else np.append(extra, 1.0)
 
     @property
+    def rail_tau(self) -> np.ndarray:
+        """Hull points besides nodes and collocation points where the rail is a constraint.
+
+        Only with obstacles: there the rod's hull points are between the collocation points,
+        and the cart must keep to the rail at them too. Without obstacles the rail is only a
+        bound at the nodes and collocation points, like every other transcription's; extra
+        inequality rows cost interior-point iterations (Kelly at N = 50: 35 instead of 12).
+        The interval's end is the next node, bounded already.
+        """
+        if not self.obstacle_kinds:
+            return np.zeros(0)
+        return self.extra_tau[self.extra_tau < 1.0 - 1e-12]
+
+    @property
     def hull_tau(self) -> np.ndarray:
         """All hull points of an interval in [0, 1], sorted."""
         return np.sort(np.concatenate([[0.0], self.tau, self.extra_tau]))
+
+
+def parameter_count(structure: Structure) -> int:
+    """Length of the NLP parameter vector of a structure."""
+    return MODEL_PARAMETERS + OBSTACLE_PARAMETERS * len(structure.obstacle_kinds) + 3
 
 
 def scenario_parameters(scenario: Scenario) -> np.ndarray:
@@ -160,9 +179,15 @@ class CollocationProblem:
     Attributes
     ----------
     structure : what the NLP was built for.
-    nlp : ``{"x", "p", "f", "g"}`` SX expressions.
-    unpack : casadi Function ``w -> (T, X, Xc, U, L)``.
+    nlp : ``{"x", "p", "f", "g"}`` MX expressions: :attr:`interval` mapped over the mesh.
+    interval : SX Function ``(z, p, fraction) -> (rows, objective)`` of one interval.
+    gather : (n_local, N) indices of each interval's variables ``z`` in the decision vector.
+    fractions : (N,) each interval's share of the horizon.
     build_seconds : time spent building the expressions [s].
+
+    The rows of ``g`` are interval by interval; every row of an interval depends only on
+    that interval's variables, so derivatives can be built for one interval and assembled
+    (:mod:`cartpend_ocp.derivatives`).
     """
 
     def __init__(self, structure: Structure):
@@ -174,45 +199,83 @@ class CollocationProblem:
     # --- building ---------------------------------------------------------------------------
     def _build(self) -> None:
         s = self.structure
-        N, d, n_obs = s.intervals, s.degree, len(s.obstacle_kinds)
-        T = ca.SX.sym("T")
-        X = ca.SX.sym("X", 4, N + 1)
-        Xc = ca.SX.sym("Xc", 4, N * d)
-        U = ca.SX.sym("U", 1, N)
-        L = ca.SX.sym("L", 3 * n_obs, N)
-        p = ca.SX.sym("p", MODEL_PARAMETERS + OBSTACLE_PARAMETERS * n_obs + 3)
-        interval = self._interval_function(p).map(N)
-        defects, ends, effort, rail, clear = interval(X[:, :N], Xc, U, T, p, L)
-        g = [ca.vec(defects), ca.vec(ends - X[:, 1:]), ca.vec(rail), ca.vec(clear)]
-        weights = p[-2:]
-        self.nlp = {
-            "x": ca.vertcat(T, ca.vec(X), ca.vec(Xc), ca.vec(U), ca.vec(L)),
-            "p": p,
-            "f": weights[0] * ca.sum2(effort) + weights[1] * T,
-            "g": ca.vertcat(*g),
-        }
-        self.unpack = ca.Function("unpack", [self.nlp["x"]], [T, X, Xc, U, L])
+        N = s.intervals
+        self.interval = self._interval_function()
+        self.gather = self._gather_indices()
+        self.fractions = np.full(N, 1.0 / N)
+        w = ca.MX.sym("w", self.size)
+        p = ca.MX.sym("p", parameter_count(s))
+        rows, _ = self.interval.map(N)(self.local_variables(w), p, self.fractions[None, :])
+        self.nlp = {"x": w, "p": p, "f": self._objective(w, p), "g": ca.vec(rows)}
 
-    def _interval_function(self, p: ca.SX) -> ca.Function:
-        """Collocation equations, end state, effort, rail and clearance rows of one interval."""
+    def _objective(self, w: ca.MX, p: ca.MX) -> ca.MX:
+        """``effort T sum_k fraction_k U_k^2 + time T``: the intervals' shares, summed."""
+        T, U = w[0], w[self.gather[4 + 4 * self.structure.degree].tolist()]
+        return p[-2] * T * ca.dot(self.fractions, U**2) + p[-1] * T
+
+    @property
+    def size(self) -> int:
+        """Length of the decision vector."""
+        s = self.structure
+        N, d, n_obs = s.intervals, s.degree, len(s.obstacle_kinds)
+        return 1 + 4 * (N + 1) + 4 * N * d + N + 3 * n_obs * N
+
+    def local_variables(self, w: ca.MX) -> ca.MX:
+        """The decision vector gathered into (n_local, N): each interval's own variables."""
+        order = self.gather.ravel(order="F").tolist()
+        return ca.reshape(w[order], *self.gather.shape)
+
+    def _gather_indices(self) -> np.ndarray:
+        """Indices (n_local, N) into the decision vector of each interval's variables.
+
+        An interval's variables, in order: its node state (4), collocation states (4 d), force,
+        the final time, its separating lines (3 per obstacle) and the next node state (4).
+        """
+        s = self.structure
+        N, d, n_lines = s.intervals, s.degree, 3 * len(s.obstacle_kinds)
+        k = np.arange(N)[None, :]
+        x0, xc0 = 1, 1 + 4 * (N + 1)
+        u0 = xc0 + 4 * N * d
+        lines0 = u0 + N
+        parts = [
+            x0 + 4 * k + np.arange(4)[:, None],
+            xc0 + 4 * d * k + np.arange(4 * d)[:, None],
+            u0 + k,
+            np.zeros((1, N), dtype=int),
+            lines0 + n_lines * k + np.arange(n_lines)[:, None],
+            x0 + 4 * (k + 1) + np.arange(4)[:, None],
+        ]
+        return np.vstack(parts).astype(int)
+
+    def _interval_function(self) -> ca.Function:
+        """``(z, p, fraction) -> (rows, objective)`` of one interval, in SX.
+
+        ``z`` is the interval's own variables (see :meth:`_gather_indices`), ``fraction`` its
+        share of the horizon (``h = T fraction``). The rows, in order: collocation defects
+        (4 d), continuity (4), rail at the further hull points, clearance (see the module
+        docstring); the objective is the interval's share ``effort h u^2 + time T fraction``.
+        """
         s = self.structure
         d, n_obs = s.degree, len(s.obstacle_kinds)
         C, D, _ = (np.array(m) for m in ca.collocation_coeff(list(s.tau)))
-        xk, xc = ca.SX.sym("xk", 4), ca.SX.sym("xc", 4, d)
-        u, T = ca.SX.sym("u"), ca.SX.sym("T")
-        lines = ca.SX.sym("lines", 3 * n_obs)
-        h = T / s.intervals
+        z = ca.SX.sym("z", 4 * d + 10 + 3 * n_obs)
+        p, fraction = ca.SX.sym("p", parameter_count(s)), ca.SX.sym("fraction")
+        xk, xc = z[:4], ca.reshape(z[4 : 4 + 4 * d], 4, d)
+        u, T = z[4 + 4 * d], z[5 + 4 * d]
+        lines, xnext = z[6 + 4 * d : 6 + 4 * d + 3 * n_obs], z[-4:]
+        h = T * fraction
         model = _symbolic_model(p)
         Z = ca.horzcat(xk, xc)
         slopes = Z @ C
         defects = ca.horzcat(*[h * model.rhs(xc[:, j], u) - slopes[:, j] for j in range(d)])
         nodes = np.concatenate([[0.0], s.tau])
-        rail = Z[0, :] @ lagrange_basis(nodes, s.extra_tau).T
+        rail = Z[0, :] @ lagrange_basis(nodes, s.rail_tau).T
         hull = Z @ lagrange_basis(nodes, s.hull_tau).T
         clear = self._clearance_rows(p, hull, lines)
-        return ca.Function(
-            "interval", [xk, xc, u, T, p, lines], [defects, Z @ D, h * u**2, rail, clear]
-        )
+        rows = ca.vertcat(ca.vec(defects), Z @ D - xnext, ca.vec(rail), clear)
+        effort, time_weight = p[-2], p[-1]
+        objective = effort * h * u**2 + time_weight * T * fraction
+        return ca.Function("interval", [z, p, fraction], [rows, objective])
 
     def _clearance_rows(self, p: ca.SX, hull: ca.SX, lines: ca.SX) -> ca.SX:
         """Separating-line rows for the rod at the hull points (see the module docstring)."""
@@ -232,7 +295,7 @@ class CollocationProblem:
     def bounds(self, scenario: Scenario) -> dict[str, np.ndarray]:
         """``lbx, ubx, lbg, ubg`` for a scenario of this structure."""
         s = self.structure
-        N, d = s.intervals, s.degree
+        N = s.intervals
         lo, hi = _blank(s, -np.inf), _blank(s, np.inf)
         rail, force = scenario.limits.rail, scenario.limits.force
         duration = scenario.task.duration
@@ -245,17 +308,19 @@ class CollocationProblem:
             for i, value in enumerate(state.values()):
                 if value is not None:
                     lo.X[i, column] = hi.X[i, column] = value
-        n_dyn = 4 * N * d + 4 * N
-        n_rail = N * s.extra_tau.size
-        lbg_obs, ubg_obs = self._clearance_bounds()
         lo_T = replace(lo, T=duration.min)
         hi_T = replace(hi, T=duration.max)
-        return {
-            "lbx": lo_T.vector(),
-            "ubx": hi_T.vector(),
-            "lbg": np.concatenate([np.zeros(n_dyn), np.full(n_rail, rail[0]), lbg_obs]),
-            "ubg": np.concatenate([np.zeros(n_dyn), np.full(n_rail, rail[1]), ubg_obs]),
-        }
+        lbg, ubg = self._row_bounds(rail)
+        return {"lbx": lo_T.vector(), "ubx": hi_T.vector(), "lbg": lbg, "ubg": ubg}
+
+    def _row_bounds(self, rail: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """``lbg, ubg``: one interval's row bounds, repeated for every interval."""
+        s = self.structure
+        n_dyn, n_rail = 4 * s.degree + 4, s.rail_tau.size
+        lo_obs, hi_obs = self._clearance_bounds()
+        lo = np.concatenate([np.zeros(n_dyn), np.full(n_rail, rail[0]), lo_obs])
+        hi = np.concatenate([np.zeros(n_dyn), np.full(n_rail, rail[1]), hi_obs])
+        return np.tile(lo, s.intervals), np.tile(hi, s.intervals)
 
     def _clearance_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         s = self.structure
@@ -265,13 +330,22 @@ class CollocationProblem:
             far = _vertex_count(kind)
             lo += [-np.inf] + [0.0] * (2 * points + far)
             hi += [1.0] + [np.inf] * (2 * points + far)
-        per = np.array([lo, hi]).reshape(2, -1)
-        return np.tile(per[0], s.intervals), np.tile(per[1], s.intervals)
+        return np.array(lo, dtype=float), np.array(hi, dtype=float)
 
     def split(self, w: np.ndarray) -> Variables:
         """The decision vector ``w`` split into its parts."""
-        T, X, Xc, U, L = (np.array(v.full()) for v in self.unpack(w))
-        return Variables(float(T[0, 0]), X, Xc, U.ravel(), L)
+        s = self.structure
+        N, d, n_lines = s.intervals, s.degree, 3 * len(s.obstacle_kinds)
+        w = np.asarray(w, dtype=float).ravel()
+        ends = np.cumsum([1, 4 * (N + 1), 4 * N * d, N])
+        X, Xc, U, L = np.split(w, ends)[1:]
+        return Variables(
+            float(w[0]),
+            X.reshape(4, N + 1, order="F"),
+            Xc.reshape(4, N * d, order="F"),
+            U,
+            L.reshape(n_lines, N, order="F"),
+        )
 
     def hull_times(self, T: float) -> np.ndarray:
         """Times [s] (N, H) of each interval's hull points."""
