@@ -7,17 +7,15 @@ independent verification (:mod:`cartpend_ocp.verify`) passed.
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.guess import initial_variables, make_guess
+from cartpend_ocp.solvers import DEFAULT_CACHE, SolverCache, log_size, read_log
 from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.transcription import (
     CollocationProblem,
@@ -56,6 +54,7 @@ class Solution:
     verification : the independent check of ``trajectory``.
     warm_start : the guess's name.
     log : Ipopt's printed output.
+    iterate : the primal-dual solution, to warm-start a neighbouring run (``iterate=``).
     """
 
     status: str
@@ -70,6 +69,7 @@ class Solution:
     verification: Verification | None = None
     warm_start: str = ""
     log: str = field(default="", repr=False)
+    iterate: Iterate | None = field(default=None, repr=False)
 
     @property
     def solved(self) -> bool:
@@ -97,7 +97,7 @@ def solve_scenario(
         start = make_guess(scenario, guess)
     except Exception as err:  # a guess that cannot be made is a failed solve, not a crash
         return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
-    problem = CollocationProblem(Structure.of(scenario))
+    problem = DEFAULT_CACHE.problem(Structure.of(scenario))
     return solve_problem(problem, scenario, start, name, tolerances)
 
 
@@ -107,17 +107,27 @@ def solve_problem(
     guess: Trajectory,
     name: str = "",
     tolerances: Tolerances = DEFAULT_TOLERANCES,
+    *,
+    iterate: Iterate | None = None,
+    cache: SolverCache = DEFAULT_CACHE,
 ) -> Solution:
-    """Solve an already built problem for a scenario of its structure from ``guess``."""
+    """Solve an already built problem for a scenario of its structure from ``guess``.
+
+    The Ipopt solver comes from ``cache`` (built on first use for the problem and options:
+    ``build_seconds`` is 0 for a cached one, else the problem's and the solver's). With ``iterate`` (a neighbouring run's
+    :attr:`Solution.iterate`) the solve starts from its primal and dual values, with Ipopt's
+    warm-start options, and ``guess`` is not used.
+    """
     built = time.perf_counter()
-    log_path = _log_path()
-    solver = ca.nlpsol("ocp", "ipopt", problem.nlp, _options(scenario, log_path))
-    build_seconds = problem.build_seconds + time.perf_counter() - built
-    w0 = initial_variables(problem, scenario, guess).vector()
+    jit = bool(getattr(scenario.ocp, "jit", False))
+    entry, cached = cache.solver(problem, _options(scenario), warm=iterate is not None, jit=jit)
+    build_seconds = 0.0 if cached else problem.build_seconds + time.perf_counter() - built
+    start = iterate.arguments() if iterate else {"x0": _start(problem, scenario, guess)}
+    offset = log_size(entry.log_path)
     begin = time.perf_counter()
-    result = solver(x0=w0, p=scenario_parameters(scenario), **problem.bounds(scenario))
+    result = entry.solver(p=scenario_parameters(scenario), **start, **problem.bounds(scenario))
     solve_seconds = time.perf_counter() - begin
-    stats = _plain(solver.stats())
+    stats = _plain(entry.solver.stats())
     variables = problem.split(np.asarray(result["x"]).ravel())
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, tolerances)
@@ -133,9 +143,32 @@ def solve_problem(
         build_seconds=build_seconds,
         stats=stats,
         verification=check,
-        warm_start=name,
-        log=_read_log(log_path),
+        warm_start="neighbour" if iterate else name,
+        log=read_log(entry.log_path, offset),
+        iterate=Iterate.of(result),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class Iterate:
+    """A primal-dual point of the NLP: variables, bound and constraint multipliers."""
+
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+    @classmethod
+    def of(cls, result: dict[str, Any]) -> Iterate:
+        """From an ``nlpsol`` result."""
+        return cls(*(np.asarray(result[k]).ravel() for k in ("x", "lam_x", "lam_g")))
+
+    def arguments(self) -> dict[str, np.ndarray]:
+        """The ``nlpsol`` arguments starting from this point."""
+        return {"x0": self.x, "lam_x0": self.lam_x, "lam_g0": self.lam_g}
+
+
+def _start(problem: CollocationProblem, scenario: Scenario, guess: Trajectory) -> np.ndarray:
+    return initial_variables(problem, scenario, guess).vector()
 
 
 def optimal_trajectory(problem: CollocationProblem, v: Variables) -> Trajectory:
@@ -165,39 +198,25 @@ def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:
     return STATUS_OF.get(ipopt, "failed"), f"Ipopt: {ipopt}"
 
 
-def _options(scenario: Scenario, log_path: str) -> dict[str, Any]:
+def _options(scenario: Scenario) -> dict[str, Any]:
+    """Ipopt's options for the scenario (the output file is the solver cache's)."""
     ipopt = {
         "max_iter": scenario.solver.max_iter,
         "tol": scenario.solver.tol,
         "print_level": 0,
-        "output_file": log_path,
         "file_print_level": 5,
         "max_wall_time": DEFAULT_WALL_TIME,
         "honor_original_bounds": "yes",
         "sb": "yes",
     }
     ipopt.update(scenario.solver.ipopt)
-    return {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
+    return ipopt
 
 
 def _guess_name(scenario: Scenario, guess: Trajectory | str | None) -> str:
     if isinstance(guess, Trajectory):
         return guess.label or "trajectory"
     return str(scenario.ocp.warm_start if guess is None else guess)
-
-
-def _log_path() -> str:
-    handle, path = tempfile.mkstemp(prefix="ipopt-", suffix=".txt")
-    os.close(handle)
-    return path
-
-
-def _read_log(path: str) -> str:
-    try:
-        with open(path) as f:
-            return f.read()
-    finally:
-        os.unlink(path)
 
 
 def _plain(stats: dict[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,221 @@
+"""Built Ipopt solvers, cached per structure in each process, optionally compiled to C.
+
+Building is the expensive, structure-only step: the collocation NLP
+(:class:`~cartpend_ocp.transcription.CollocationProblem`), its assembled derivatives
+(:mod:`cartpend_ocp.derivatives`) and the ``nlpsol`` instance. Everything a run changes
+(model, obstacles, weights, limits, start and goal) is a parameter or a bound given at solve
+time, so one built solver serves every scenario of its :class:`Structure` and Ipopt options.
+:class:`SolverCache` keeps the solvers this process has built (:data:`DEFAULT_CACHE` for
+:func:`cartpend_ocp.optimise.solve_problem`).
+
+With ``jit`` the NLP functions are generated as C, compiled once by the system's C compiler
+into a shared library under :func:`cache_dir` named by the hash of the code, and loaded from
+there by every later build (also in other processes); without a compiler the NLP is
+evaluated by CasADi's virtual machine as usual.
+
+A warm start from a previous solution (primal and dual) needs Ipopt options of its own (bound
+pushes, a small initial barrier parameter: :data:`WARM_START_OPTIONS`), so it has its own
+solver in the cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from cartpend_ocp.derivatives import derivative_functions
+from cartpend_ocp.transcription import CollocationProblem, Structure
+
+WARM_START_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "mu_init": 1e-6,
+}
+"""Ipopt options for a primal-dual warm start: keep the given point and multipliers (tiny
+pushes off the bounds) and start the barrier parameter near where the previous solve ended."""
+COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
+"""C compiler flags of the JIT libraries."""
+
+
+@dataclass(frozen=True)
+class BuiltSolver:
+    """An Ipopt solver for one structure and option set.
+
+    Attributes
+    ----------
+    problem : the NLP it solves.
+    solver : the ``nlpsol`` Function.
+    log_path : Ipopt's output file (appended to by every solve).
+    build_seconds : time spent building it [s].
+    compiled : path of the JIT library, or ``""`` when the NLP is not compiled.
+    """
+
+    problem: CollocationProblem
+    solver: ca.Function
+    log_path: str
+    build_seconds: float
+    compiled: str = ""
+
+
+class SolverCache:
+    """The solvers built in this process, by structure, options, warm start and JIT.
+
+    Parameters
+    ----------
+    size : most solvers kept; the least recently used goes first.
+    """
+
+    def __init__(self, size: int = 16):
+        self.size = size
+        self._problems: OrderedDict[Structure, CollocationProblem] = OrderedDict()
+        self._solvers: OrderedDict[tuple, BuiltSolver] = OrderedDict()
+
+    def problem(self, structure: Structure) -> CollocationProblem:
+        """The NLP of ``structure``, built on first use."""
+        if structure not in self._problems:
+            self._problems[structure] = CollocationProblem(structure)
+        self._problems.move_to_end(structure)
+        _trim(self._problems, self.size)
+        return self._problems[structure]
+
+    def solver(
+        self,
+        problem: CollocationProblem,
+        ipopt: dict[str, Any],
+        *,
+        warm: bool = False,
+        jit: bool = False,
+    ) -> tuple[BuiltSolver, bool]:
+        """The solver of ``problem`` with Ipopt options ``ipopt``; True if it was cached."""
+        key = (id(problem), _options_key(ipopt), warm, jit and compiler() is not None)
+        cached = key in self._solvers and self._solvers[key].problem is problem
+        if not cached:
+            self._solvers[key] = build_solver(problem, ipopt, warm=warm, jit=key[-1])
+        self._solvers.move_to_end(key)
+        _trim(self._solvers, self.size)
+        return self._solvers[key], cached
+
+    def clear(self) -> None:
+        """Forget every built solver and problem."""
+        self._problems.clear()
+        self._solvers.clear()
+
+
+DEFAULT_CACHE = SolverCache()
+"""The cache of this process (each batch worker has its own)."""
+
+
+def build_solver(
+    problem: CollocationProblem, ipopt: dict[str, Any], *, warm: bool = False, jit: bool = False
+) -> BuiltSolver:
+    """Build an Ipopt solver for ``problem`` (see the module docstring)."""
+    start = time.perf_counter()
+    log_path = _log_path()
+    options = {**ipopt, **(WARM_START_OPTIONS if warm else {}), "output_file": log_path}
+    functions = derivative_functions(problem)
+    nlp: dict | ca.Function = problem.nlp
+    library = ""
+    if jit and compiler() is not None:
+        nlp_function = ca.Function(
+            "nlp",
+            [problem.nlp["x"], problem.nlp["p"]],
+            [problem.nlp["f"], problem.nlp["g"]],
+            ["x", "p"],
+            ["f", "g"],
+        )
+        library = compile_functions([nlp_function, *functions.values()])
+        nlp = ca.external("nlp", library)
+        functions = {key: ca.external(f.name(), library) for key, f in functions.items()}
+    settings = {"ipopt": options, "print_time": False, "error_on_fail": False, **functions}
+    solver = ca.nlpsol("ocp", "ipopt", nlp, settings)
+    return BuiltSolver(problem, solver, log_path, time.perf_counter() - start, library)
+
+
+# --- JIT ---------------------------------------------------------------------------------------
+def compiler() -> str | None:
+    """The C compiler (``$CC``, ``gcc``, ``cc``, ``clang``), or None when there is none."""
+    for name in (os.environ.get("CC"), "gcc", "cc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def cache_dir() -> Path:
+    """Where compiled NLP libraries are kept: ``$CARTPEND_OCP_CACHE`` or ``~/.cache/...``."""
+    root = os.environ.get("CARTPEND_OCP_CACHE") or Path.home() / ".cache" / "cartpend_ocp"
+    return Path(root) / "jit"
+
+
+def compile_functions(functions: list[ca.Function]) -> str:
+    """Generate C for ``functions``, compile it (once per distinct code) and return the library."""
+    generator = ca.CodeGenerator("nlp.c", {"with_header": False})
+    for function in functions:
+        generator.add(function)
+    code = generator.dump()
+    digest = hashlib.sha256(code.encode()).hexdigest()[:20]
+    folder = cache_dir()
+    library = folder / f"nlp_{digest}.so"
+    if not library.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        _compile(code, library)
+    return str(library)
+
+
+def _compile(code: str, library: Path) -> None:
+    """Compile ``code`` into ``library`` atomically (a partial file is never visible)."""
+    with tempfile.TemporaryDirectory(dir=library.parent) as work:
+        source, partial = Path(work) / "nlp.c", Path(work) / library.name
+        source.write_text(code)
+        command = [compiler(), *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"]
+        subprocess.run(command, check=True, capture_output=True)
+        partial.replace(library)
+
+
+# --- helpers -----------------------------------------------------------------------------------
+def _options_key(options: dict[str, Any]) -> str:
+    return json.dumps(options, sort_keys=True, default=str)
+
+
+def _trim(table: OrderedDict, size: int) -> None:
+    while len(table) > size:
+        table.popitem(last=False)
+
+
+def _log_path() -> str:
+    handle, path = tempfile.mkstemp(prefix="ipopt-", suffix=".txt")
+    os.close(handle)
+    return path
+
+
+def read_log(path: str, offset: int) -> str:
+    """Ipopt's output written to ``path`` since byte ``offset`` (all of it if rewritten)."""
+    try:
+        with open(path, "rb") as f:
+            size = f.seek(0, os.SEEK_END)
+            f.seek(offset if size >= offset else 0)
+            return f.read().decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def log_size(path: str) -> int:
+    """Bytes in Ipopt's output file now."""
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0
