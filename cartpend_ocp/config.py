@@ -19,6 +19,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    StrictBool,
     ValidationError,
     field_validator,
     model_validator,
@@ -239,6 +240,9 @@ class OcpConfig(_Strict):
     objective: ObjectiveConfig = ObjectiveConfig()
     warm_start: Annotated[str, Field(strict=True, min_length=1)] = "analytic"
     """``analytic``, ``linear``, or the path of a ``trajectory.csv``"""
+    jit: StrictBool = False
+    """compile the NLP functions to C (once per structure, cached on disk); off without a
+    C compiler"""
 
 
 class SolverConfig(_Strict):
