@@ -32,7 +32,7 @@ from cartpend_ocp.problems import ScenarioError, explain, read_yaml_mapping, sho
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False, strict=True)]
-WARM_STARTS = ("analytic", "linear")
+WARM_STARTS = ("analytic", "pumping", "linear")
 """The named warm starts; any other ``ocp.warm_start`` is the path of a ``trajectory.csv``."""
 
 
@@ -239,7 +239,7 @@ class OcpConfig(_Strict):
     collocation: Literal["radau", "legendre"] = "radau"
     objective: ObjectiveConfig = ObjectiveConfig()
     warm_start: Annotated[str, Field(strict=True, min_length=1)] = "analytic"
-    """``analytic``, ``linear``, or the path of a ``trajectory.csv``"""
+    """``analytic``, ``pumping``, ``linear``, or the path of a ``trajectory.csv``"""
     jit: StrictBool = False
     """compile the NLP functions to C (once per structure, cached on disk); off without a
     C compiler"""
@@ -251,6 +251,9 @@ class SolverConfig(_Strict):
     max_iter: Annotated[int, Field(ge=1, strict=True)] = 3000
     tol: PositiveFloat = 1.0e-8
     ipopt: dict[str, Any] = Field(default_factory=dict)
+    time_budget: PositiveFloat = 120.0
+    """wall time [s] for all attempts together (warm starts, homotopy, coarse mesh,
+    refinement); each attempt is also capped by Ipopt's ``max_wall_time``"""
 
 
 # --- the scenario -----------------------------------------------------------------------------
