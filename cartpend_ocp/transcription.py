@@ -82,6 +82,9 @@ class Structure:
     collocation : ``"radau"`` or ``"legendre"``.
     obstacle_kinds : ``"box"`` or ``"circle"`` for each obstacle, in order.
     samples : evenly spaced hull points per interval (besides the collocation points).
+    fractions : each interval's share of the horizon (``h_k = T fraction_k``), summing to 1;
+        empty for the uniform mesh. A refined mesh (:mod:`cartpend_ocp.refine`) is a
+        structure of its own; the uniform one is shared by every scenario of its size.
     """
 
     intervals: int
@@ -89,6 +92,14 @@ class Structure:
     collocation: str
     obstacle_kinds: tuple[str, ...] = ()
     samples: int = 8
+    fractions: tuple[float, ...] = ()
+
+    @property
+    def mesh_fractions(self) -> np.ndarray:
+        """(N,) interval shares of the horizon: :attr:`fractions` or uniform."""
+        if not self.fractions:
+            return np.full(self.intervals, 1.0 / self.intervals)
+        return np.asarray(self.fractions, dtype=float)
 
     @classmethod
     def of(cls, scenario: Scenario, samples: int = 8) -> Structure:
@@ -202,7 +213,7 @@ class CollocationProblem:
         N = s.intervals
         self.interval = self._interval_function()
         self.gather = self._gather_indices()
-        self.fractions = np.full(N, 1.0 / N)
+        self.fractions = s.mesh_fractions
         w = ca.MX.sym("w", self.size)
         p = ca.MX.sym("p", parameter_count(s))
         rows, _ = self.interval.map(N)(self.local_variables(w), p, self.fractions[None, :])
@@ -347,16 +358,22 @@ class CollocationProblem:
             L.reshape(n_lines, N, order="F"),
         )
 
+    def node_times(self, T: float) -> np.ndarray:
+        """Times [s] (N+1,) of the mesh nodes."""
+        return T * np.concatenate([[0.0], np.cumsum(self.fractions)])
+
     def hull_times(self, T: float) -> np.ndarray:
         """Times [s] (N, H) of each interval's hull points."""
-        s = self.structure
-        return (np.arange(s.intervals)[:, None] + s.hull_tau[None, :]) * (T / s.intervals)
+        return self._interval_times(T, self.structure.hull_tau)
 
     def collocation_times(self, T: float) -> np.ndarray:
         """Times [s] of the collocation points (N d,), interval by interval."""
-        s = self.structure
-        h = T / s.intervals
-        return ((np.arange(s.intervals)[:, None] + s.tau[None, :]) * h).ravel()
+        return self._interval_times(T, self.structure.tau).ravel()
+
+    def _interval_times(self, T: float, tau: np.ndarray) -> np.ndarray:
+        """Times [s] (N, len(tau)) at the points ``tau`` in [0, 1] of every interval."""
+        start, h = self.node_times(T)[:-1], T * self.fractions
+        return start[:, None] + h[:, None] * tau[None, :]
 
 
 def lagrange_basis(nodes: np.ndarray, u: np.ndarray) -> np.ndarray:
