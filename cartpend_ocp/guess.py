@@ -1,11 +1,14 @@
 """Warm starts: guesses as trajectories, and their transfer onto a collocation mesh.
 
-A guess is a :class:`~cartpend_ocp.trajectory.Trajectory`, independent of the mesh. Three
+A guess is a :class:`~cartpend_ocp.trajectory.Trajectory`, independent of the mesh. Four
 sources:
 
-* ``"analytic"`` - the seed's three-phase trajectory, mapped onto the rail (its cart path
-  rescaled affinely to run from the start to the goal position, its angle profile kept, see
-  :func:`onto_rail`) and time-scaled into the duration bounds;
+* ``"analytic"`` - the seed's three-phase trajectory, mapped onto the rail (its angle profile
+  kept and stretched over the nominal duration, the cart moved along the rail mostly while the
+  pendulum is raised, see :func:`onto_rail`);
+* ``"pumping"`` - the pendulum swung at its natural frequency with a growing then decaying
+  amplitude, the cart crossing the obstacles at the peak of the largest swing
+  (:func:`pumping_guess`);
 * ``"linear"`` - a straight line from the start to the goal state;
 * a path to a previous run's ``trajectory.csv``.
 
@@ -15,7 +18,6 @@ initialises the separating lines from the exact geometry of the sampled rod.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +26,11 @@ from cartpend_ocp.config import Scenario
 from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.transcription import CollocationProblem, Variables, separating_lines
 
-GUESS_NAMES = ("analytic", "linear")
+GUESS_NAMES = ("analytic", "pumping", "linear")
+RAISED_WEIGHT = 20.0
+"""How strongly :func:`onto_rail` concentrates the cart's travel where the pendulum is raised."""
+PASS_MARGIN = 0.3
+"""Extra swing amplitude [rad] of :func:`pumping_guess` beyond what clears the obstacles."""
 
 
 def make_guess(scenario: Scenario, guess: Trajectory | str | None = None) -> Trajectory:
@@ -42,6 +48,8 @@ def make_guess(scenario: Scenario, guess: Trajectory | str | None = None) -> Tra
         return linear_guess(scenario)
     if guess == "analytic":
         return analytic_guess(scenario)
+    if guess == "pumping":
+        return pumping_guess(scenario)
     path = Path(guess)
     if path.suffix != ".csv":
         raise ValueError(f"warm start {guess!r}: not one of {GUESS_NAMES} nor a .csv path")
@@ -81,25 +89,84 @@ def analytic_guess(scenario: Scenario) -> Trajectory:
 
 
 def onto_rail(scenario: Scenario, trajectory: Trajectory) -> Trajectory:
-    """Rescale the cart path to run from the start to the goal ``x``, inside the rail.
+    """Map a raise-and-lower trajectory onto the rail, its angle profile kept.
 
-    The angle profile is kept; the cart position is mapped affinely so that its first and
-    last values become the start and goal positions, then clipped to the rail; rates follow
-    by the same factor. The result is time-scaled into the duration bounds when it lies
-    outside them.
+    The raw analytic cart path runs far off the rail (FINDINGS). Here the angle profile
+    ``theta(u)`` (``u`` the fraction of the trajectory's time) is kept and stretched over
+    :func:`nominal_duration` (or the trajectory's own duration if that is longer, within
+    the duration bounds); the cart moves monotonically from the start to the goal position
+    along ``x(u) = x_start + (x_goal - x_start) w(u)``, where ``w`` is the normalised integral
+    of ``sin^2(pi u) (1 + RAISED_WEIGHT r(u)^4)``, ``r`` the raise relative to its largest.
+    So the cart starts and ends at rest and covers most of its way while the rod is raised:
+    the obstacles are crossed near the top of the swing, not through the hanging rod.
     """
-    x = trajectory.states[:, 0]
-    x_start = scenario.task.start.x
-    x_goal = scenario.task.goal.x if scenario.task.goal.x is not None else x[-1]
-    span = x[-1] - x[0]
-    scale = (x_goal - x_start) / span if abs(span) > 1e-9 else 0.0
-    states = trajectory.states.copy()
-    states[:, 0] = np.clip(x_start + scale * (x - x[0]), *scenario.limits.rail)
-    states[:, 2] *= scale
-    mapped = replace(trajectory, states=states, sampler=None, label="analytic on rail")
     duration = scenario.task.duration
-    target = float(np.clip(mapped.duration, duration.min, duration.max))
-    return mapped.time_scaled(target) if target != mapped.duration else mapped
+    longest = max(trajectory.duration, nominal_duration(scenario))
+    target = float(np.clip(longest, duration.min, duration.max))
+    u = (trajectory.t - trajectory.t[0]) / trajectory.duration
+    theta = trajectory.states[:, 1]
+    raised = np.abs(theta - theta[0])
+    r = raised / raised.max() if raised.max() > 0 else raised
+    weight = np.sin(np.pi * u) ** 2 * (1.0 + RAISED_WEIGHT * r**4)
+    w = np.concatenate([[0.0], np.cumsum(0.5 * (weight[1:] + weight[:-1]) * np.diff(u))])
+    x_start = scenario.task.start.x
+    x_goal = scenario.task.goal.x if scenario.task.goal.x is not None else x_start
+    t = u * target
+    x = x_start + (x_goal - x_start) * w / w[-1]
+    states = np.column_stack([x, theta, np.gradient(x, t), np.gradient(theta, t)])
+    return Trajectory(t, states, np.zeros_like(t), label="analytic on rail")
+
+
+def pumping_guess(scenario: Scenario, samples: int = 401) -> Trajectory:
+    """The pendulum pumped at its natural frequency, crossing the obstacles at a swing's peak.
+
+    Over ``T`` = :func:`nominal_duration` the angle is
+    ``theta = theta0 - s A sin(pi t / T) cos(omega (t - T / 2))``, ``omega = sqrt(g / l)``:
+    small swings growing to the amplitude ``A`` at ``T / 2`` and dying away again, the peak
+    at ``T / 2`` with the bob ahead of the cart (``s`` the direction of travel). ``A`` is what
+    lifts the bob ``clearance`` above the highest obstacle top below the rail, plus
+    ``PASS_MARGIN``. The cart follows a smoothstep from the start to the goal, so it is
+    halfway, over the obstacles, at that peak. The force is what the cart's equation of
+    motion needs along this path (frictionless).
+    """
+    model = scenario.model.to_model()
+    start = np.array(scenario.task.start.values(), dtype=float)
+    x_goal = scenario.task.goal.x if scenario.task.goal.x is not None else start[0]
+    T = nominal_duration(scenario)
+    t = np.linspace(0.0, T, samples)
+    u = t / T
+    direction = 1.0 if x_goal >= start[0] else -1.0
+    omega = np.sqrt(model.gravity / model.rod_length)
+    amplitude = _pass_amplitude(scenario)
+    theta = start[1] - direction * amplitude * np.sin(np.pi * u) * np.cos(omega * (t - T / 2))
+    x = start[0] + (x_goal - start[0]) * u**2 * (3.0 - 2.0 * u)
+    states = np.column_stack([x, theta, np.gradient(x, t), np.gradient(theta, t)])
+    return Trajectory(t, states, _cart_force(model, t, states), label="pumping")
+
+
+def _pass_amplitude(scenario: Scenario) -> float:
+    """Swing amplitude [rad] that lifts the bob over every obstacle top below the rail."""
+    length = scenario.model.rod_length
+    gap = scenario.obstacles.clearance
+    tops = [_top(o) for o in scenario.obstacles.shapes()]
+    heights = [top + gap for top in tops if top < 0.0]
+    needed = [np.arccos(np.clip(-h / length, -1.0, 1.0)) for h in heights]
+    return float(min(max(needed, default=np.pi / 4) + PASS_MARGIN, 0.95 * np.pi))
+
+
+def _top(obstacle) -> float:
+    """Highest point [m] of an obstacle."""
+    if hasattr(obstacle, "radius"):
+        return obstacle.center[1] + obstacle.radius
+    return obstacle.y[1]
+
+
+def _cart_force(model, t: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """``(M+m) xdd + m l (cos th thdd - sin th thd^2)`` [N] along a path (no friction)."""
+    M, m, l = model.cart_mass, model.pendulum_mass, model.rod_length
+    theta, dtheta = states[:, 1], states[:, 3]
+    xdd, thdd = np.gradient(states[:, 2], t), np.gradient(dtheta, t)
+    return (M + m) * xdd + m * l * (np.cos(theta) * thdd - np.sin(theta) * dtheta**2)
 
 
 def initial_variables(
@@ -110,12 +177,13 @@ def initial_variables(
     T = float(np.clip(guess.duration, duration.min, duration.max))
     if guess.duration != T:
         guess = guess.time_scaled(T)
-    t0, N = guess.t[0], problem.structure.intervals
-    nodes = np.linspace(0.0, T, N + 1)
+    t0 = guess.t[0]
+    nodes = problem.node_times(T)
     X = guess.state_at(t0 + nodes).T
     Xc = guess.state_at(t0 + problem.collocation_times(T)).T
     force = scenario.limits.force
-    U = np.clip(guess.force_at(t0 + nodes[:-1] + 0.5 * T / N), -force, force)
+    middles = 0.5 * (nodes[:-1] + nodes[1:])
+    U = np.clip(guess.force_at(t0 + middles), -force, force)
     hull = problem.hull_times(T)
     points = guess.state_at(t0 + hull.ravel()).reshape(*hull.shape, 4)
     shapes = scenario.obstacles.shapes()

@@ -1,0 +1,201 @@
+"""Why a solve did not end verified: the violated constraint families, ranked, in words.
+
+:func:`diagnose` looks at a trajectory (the last Ipopt iterate, unpacked, even when the solve
+failed) under a scenario and lists every family that is violated - the dynamics between the
+nodes, the rail, the force limit, each obstacle by name, the start and goal states, the
+duration - with where and by how much, worst first. The rank is the violation divided by the
+verification's tolerance for it, so a 5 mm penetration (50x the 0.1 mm tolerance) ranks above
+a defect of 2e-3 (20x 1e-4). Hints that explain an infeasible task follow the violations:
+a force limit saturated over most of the horizon, a duration at its bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cartpend_ocp.config import Scenario
+from cartpend_ocp.model import STATE_NAMES
+from cartpend_ocp.obstacles import rod_distance
+from cartpend_ocp.simulate import integrate_intervals
+from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances
+
+STATE_UNITS = ("m", "rad", "m/s", "rad/s")
+SATURATED = 0.99
+"""Share of the force limit above which the force counts as saturated."""
+SATURATION_HINT = 0.5
+"""Share of the horizon with a saturated force from which the hint is given."""
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One violated constraint family.
+
+    Attributes
+    ----------
+    family : ``dynamics``, ``rail``, ``force``, ``obstacle``, ``boundary``, ``duration``.
+    severity : the violation over its tolerance (dimensionless, > 1).
+    text : what is violated, where and by how much.
+    """
+
+    family: str
+    severity: float
+    text: str
+
+
+def diagnose(
+    scenario: Scenario, trajectory: Trajectory | None, tolerances: Tolerances = DEFAULT_TOLERANCES
+) -> tuple[str, ...]:
+    """Ranked lines on what ``trajectory`` violates under ``scenario``, then hints.
+
+    Empty when nothing is violated and no hint applies.
+    """
+    if trajectory is None:
+        return ("no iterate to diagnose: the solver did not run",)
+    found = violations(scenario, trajectory, tolerances)
+    ranked = sorted(found, key=lambda v: -v.severity)
+    return tuple(v.text for v in ranked) + tuple(hints(scenario, trajectory))
+
+
+def violations(
+    scenario: Scenario, trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERANCES
+) -> list[Violation]:
+    """Every violated family of ``trajectory`` under ``scenario`` (unordered)."""
+    times, dense = dense_samples(trajectory, tolerances.samples)
+    found = [*_dynamics(scenario, trajectory, tolerances)]
+    found += [*_rail(scenario, times, dense, tolerances)]
+    found += [*_force(scenario, trajectory, tolerances)]
+    found += [*_obstacles(scenario, times, dense, tolerances)]
+    found += [*_boundary(scenario, trajectory, tolerances)]
+    found += [*_duration(scenario, trajectory)]
+    return found
+
+
+def hints(scenario: Scenario, trajectory: Trajectory) -> list[str]:
+    """Why the task may be out of reach: force saturation, duration at a bound."""
+    limit, duration = scenario.limits.force, scenario.task.duration
+    h = np.diff(trajectory.t)
+    saturated = np.abs(trajectory.force[:-1]) >= SATURATED * limit
+    share = float(np.sum(h[saturated]) / trajectory.duration)
+    at_max = trajectory.duration >= duration.max - 1e-6 and duration.max > duration.min
+    if share >= SATURATION_HINT and at_max:
+        return [
+            f"goal unreachable within duration max {duration.max:g} s: the force limit "
+            f"({limit:g} N) is saturated for {share:.0%} of the horizon"
+        ]
+    if share >= SATURATION_HINT:
+        return [f"the force limit ({limit:g} N) is saturated for {share:.0%} of the horizon"]
+    if at_max:
+        return [f"the duration is at its maximum {duration.max:g} s"]
+    return []
+
+
+def dense_samples(trajectory: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times (K,) [s] and states (K, 4): ``samples`` per interval and the last node."""
+    t = trajectory.t
+    u = np.arange(samples) / samples
+    times = np.append((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).ravel(), t[-1])
+    return times, trajectory.state_at(times)
+
+
+def _dynamics(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
+    model = scenario.model.to_model()
+    s0, F, h = trajectory.states[:-1], trajectory.force[:-1], np.diff(trajectory.t)
+    errors = np.abs(integrate_intervals(model, s0, F, h) - trajectory.states[1:])
+    worst = np.max(errors, axis=1)
+    bad = worst > tol.defect
+    if not np.any(bad):
+        return
+    k = int(np.argmax(worst))
+    i = int(np.argmax(errors[k]))
+    t0, t1 = trajectory.t[k], trajectory.t[k + 1]
+    yield Violation(
+        "dynamics",
+        float(worst[k] / tol.defect),
+        f"dynamics: the motion breaks the equations of motion on {int(bad.sum())} of "
+        f"{worst.size} intervals, worst a defect of {errors[k, i]:.3g} {STATE_UNITS[i]} in "
+        f"{STATE_NAMES[i]} on t = {t0:.2f}..{t1:.2f} s (tolerance {tol.defect:g})",
+    )
+
+
+def _rail(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Tolerances):
+    low, high = scenario.limits.rail
+    x = dense[:, 0]
+    excursion = np.maximum(low - x, x - high)
+    k = int(np.argmax(excursion))
+    if excursion[k] <= tol.rail:
+        return
+    side = "left" if x[k] < low else "right"
+    yield Violation(
+        "rail",
+        float(excursion[k] / tol.rail),
+        f"rail: the cart runs {excursion[k] * 1000:.1f} mm past the {side} end of the rail "
+        f"[{low:g}, {high:g}] m at t = {times[k]:.2f} s",
+    )
+
+
+def _force(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
+    limit = scenario.limits.force
+    excess = np.abs(trajectory.force) - limit
+    k = int(np.argmax(excess))
+    if excess[k] <= tol.force:
+        return
+    yield Violation(
+        "force",
+        float(excess[k] / max(tol.force, 1e-3 * limit)),
+        f"force: |F| = {abs(trajectory.force[k]):.3g} N exceeds the limit {limit:g} N at "
+        f"t = {trajectory.t[k]:.2f} s",
+    )
+
+
+def _obstacles(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Tolerances):
+    clearance, length = scenario.obstacles.clearance, scenario.model.rod_length
+    for index, obstacle in enumerate(scenario.obstacles.shapes(), start=1):
+        distance = rod_distance(obstacle, length, dense)
+        k = int(np.argmin(distance))
+        short = clearance - distance[k]
+        if short <= tol.clearance:
+            continue
+        label = f"obstacle {index}" + (
+            "" if obstacle.name == f"obstacle {index}" else f" '{obstacle.name}'"
+        )
+        where = f"{label} ({obstacle.describe()})"
+        if distance[k] < 0:
+            what = f"penetrated by {-distance[k] * 1000:.1f} mm"
+        else:
+            what = f"approached within {distance[k] * 1000:.1f} mm"
+        yield Violation(
+            "obstacle",
+            float(short / tol.clearance),
+            f"{where} {what} at t = {times[k]:.2f} s (clearance {clearance * 1000:g} mm, "
+            f"short by {short * 1000:.1f} mm)",
+        )
+
+
+def _boundary(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
+    for which, state, actual in (
+        ("start", scenario.task.start, trajectory.initial),
+        ("goal", scenario.task.goal, trajectory.final),
+    ):
+        for i, wanted in enumerate(state.values()):
+            error = abs(actual[i] - wanted) if wanted is not None else 0.0
+            if error > tol.boundary:
+                yield Violation(
+                    "boundary",
+                    float(error / tol.boundary),
+                    f"{which}: {STATE_NAMES[i]} is {actual[i]:.4g} {STATE_UNITS[i]}, "
+                    f"not {wanted:.4g} (off by {error:.3g})",
+                )
+
+
+def _duration(scenario: Scenario, trajectory: Trajectory):
+    duration, T = scenario.task.duration, trajectory.duration
+    excess = max(duration.min - T, T - duration.max)
+    if excess > 1e-9:
+        yield Violation(
+            "duration",
+            float(excess / 1e-9),
+            f"duration: {T:.4g} s lies outside [{duration.min:g}, {duration.max:g}] s",
+        )
