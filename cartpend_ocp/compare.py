@@ -79,11 +79,9 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
         "solve_seconds": solution.solve_seconds,
         "build_seconds": solution.build_seconds,
         "warm_start": solution.warm_start,
-        "mesh": {
-            "intervals": scenario.ocp.intervals,
-            "degree": scenario.ocp.degree,
-            "collocation": scenario.ocp.collocation,
-        },
+        "mesh": mesh_summary(scenario, solution),
+        "attempts": [a.as_dict() for a in solution.attempts],
+        "diagnosis": list(solution.diagnosis),
         "max_abs_force": check.max_abs_force if check else None,
         "min_clearance": check.min_clearance if check else None,
         "rail_margin": check.rail_margin if check else None,
@@ -93,6 +91,27 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
     trajectory = getattr(analytic, "trajectory", analytic)
     body["analytic"] = figures(scenario, trajectory) if trajectory is not None else None
     return _json_ready(body)
+
+
+def mesh_summary(scenario: Scenario, solution: Solution) -> dict[str, Any]:
+    """The mesh the solution ended on: intervals, degree, scheme, interval lengths [s].
+
+    ``refined`` lists the start times [s] of intervals shorter than the uniform mesh's.
+    """
+    fractions = np.asarray(solution.fractions, dtype=float)
+    body: dict[str, Any] = {
+        "intervals": int(fractions.size) if fractions.size else scenario.ocp.intervals,
+        "degree": scenario.ocp.degree,
+        "collocation": scenario.ocp.collocation,
+        "uniform": bool(fractions.size == 0 or np.ptp(fractions) < 1e-12),
+    }
+    if fractions.size and math.isfinite(solution.final_time):
+        lengths = solution.final_time * fractions
+        starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+        coarse = solution.final_time / scenario.ocp.intervals
+        body["interval_lengths"] = [float(h) for h in lengths]
+        body["refined"] = [float(t) for t in starts[lengths < coarse * (1 - 1e-9)]]
+    return body
 
 
 def ipopt_summary(stats: dict[str, Any]) -> dict[str, Any]:

@@ -2,7 +2,10 @@
 
 :func:`solve_scenario` is the entry point; it never raises for a solver failure but returns a
 :class:`Solution` whose ``status`` is ``solved`` only when Ipopt converged *and* the
-independent verification (:mod:`cartpend_ocp.verify`) passed.
+independent verification (:mod:`cartpend_ocp.verify`) passed. It runs the attempts of
+:mod:`cartpend_ocp.continuation` (warm starts, obstacle homotopy, coarse mesh, refinement)
+until one is verified; :func:`solve_problem` is one Ipopt run of a built problem.
+:func:`check_feasibility` asks whether the task can be done at all (zero objective).
 """
 
 from __future__ import annotations
@@ -55,6 +58,10 @@ class Solution:
     warm_start : the guess's name.
     log : Ipopt's printed output.
     iterate : the primal-dual solution, to warm-start a neighbouring run (``iterate=``).
+    attempts : every attempt of the continuation, in order.
+    diagnosis : without a verified solution, the violated constraints of ``trajectory``
+        ranked worst first, in words (:mod:`cartpend_ocp.diagnose`), then hints.
+    fractions : the mesh solved on, each interval's share of ``final_time`` (N,).
     """
 
     status: str
@@ -70,6 +77,9 @@ class Solution:
     warm_start: str = ""
     log: str = field(default="", repr=False)
     iterate: Iterate | None = field(default=None, repr=False)
+    attempts: tuple[Attempt, ...] = ()
+    diagnosis: tuple[str, ...] = ()
+    fractions: tuple[float, ...] = ()
 
     @property
     def solved(self) -> bool:
@@ -77,21 +87,69 @@ class Solution:
         return self.status == "solved"
 
 
+@dataclass(frozen=True)
+class Attempt:
+    """One solve attempt of the continuation.
+
+    Attributes
+    ----------
+    name : what was tried (``analytic``, ``homotopy (5 steps, obstacles to 100%)``...).
+    status : the attempt's status, as :attr:`Solution.status`.
+    iterations : Ipopt iterations (summed over a homotopy's steps).
+    seconds : wall time of the attempt [s].
+    objective : its objective (nan without one).
+    message : one line from the solver.
+    """
+
+    name: str
+    status: str
+    iterations: int
+    seconds: float
+    objective: float
+    message: str = ""
+
+    @classmethod
+    def of(cls, name: str, solution: Solution, seconds: float) -> Attempt:
+        """The record of ``solution``, an attempt called ``name`` that took ``seconds``."""
+        return cls(
+            name,
+            solution.status,
+            solution.iterations,
+            seconds,
+            solution.objective,
+            solution.message,
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain mapping of the fields."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
 def solve_scenario(
     scenario: Scenario,
     *,
     guess: Trajectory | str | None = None,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
+    feasibility: bool = False,
+    continuation: bool = True,
 ) -> Solution:
     """Plan the scenario's trajectory.
 
     Parameters
     ----------
     scenario : the task, limits, obstacles and settings.
-    guess : a trajectory, ``"analytic"``, ``"linear"`` or a ``trajectory.csv`` path;
-        default: ``scenario.ocp.warm_start``.
+    guess : a trajectory, ``"analytic"``, ``"pumping"``, ``"linear"`` or a
+        ``trajectory.csv`` path; default: ``scenario.ocp.warm_start``. The first attempt.
     tolerances : what the verification accepts.
+    feasibility : with a zero objective: can the task be done at all?
+    continuation : False: only the first attempt (no fallbacks, no refinement).
     """
+    if feasibility:
+        scenario = feasibility_scenario(scenario)
+    if continuation:
+        from cartpend_ocp.continuation import solve_with_continuation
+
+        return solve_with_continuation(scenario, guess, tolerances)
     name = _guess_name(scenario, guess)
     try:
         start = make_guess(scenario, guess)
@@ -99,6 +157,22 @@ def solve_scenario(
         return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
     problem = DEFAULT_CACHE.problem(Structure.of(scenario))
     return solve_problem(problem, scenario, start, name, tolerances)
+
+
+def check_feasibility(scenario: Scenario, **options: Any) -> Solution:
+    """Can the task be done at all? :func:`solve_scenario` with a zero objective.
+
+    ``status`` is ``solved`` for a verified feasible trajectory; otherwise ``diagnosis``
+    says what stays violated. ``options`` go to :func:`solve_scenario`.
+    """
+    return solve_scenario(scenario, feasibility=True, **options)
+
+
+def feasibility_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` with both objective weights zero."""
+    objective = scenario.ocp.objective.model_copy(update={"effort": 0.0, "time": 0.0})
+    ocp = scenario.ocp.model_copy(update={"objective": objective})
+    return scenario.model_copy(update={"ocp": ocp})
 
 
 def solve_problem(
@@ -146,6 +220,7 @@ def solve_problem(
         warm_start="neighbour" if iterate else name,
         log=read_log(entry.log_path, offset),
         iterate=Iterate.of(result),
+        fractions=tuple(float(f) for f in problem.fractions),
     )
 
 
@@ -175,14 +250,15 @@ def optimal_trajectory(problem: CollocationProblem, v: Variables) -> Trajectory:
     """The solution on the nodes, with the collocation polynomial as its sampler."""
     s = problem.structure
     N, d = s.intervals, s.degree
-    h = v.T / N
-    t = np.linspace(0.0, v.T, N + 1)
+    t = problem.node_times(v.T)
+    h = np.diff(t)
     taus = np.concatenate([[0.0], s.tau])
     coeffs = np.stack([np.hstack([v.X[:, [k]], v.Xc[:, k * d : (k + 1) * d]]) for k in range(N)])
 
     def sampler(times: np.ndarray) -> np.ndarray:
-        k = np.clip((np.asarray(times) / h).astype(int), 0, N - 1)
-        basis = lagrange_basis(taus, np.asarray(times) / h - k)  # (K, d+1)
+        times = np.asarray(times, dtype=float)
+        k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, N - 1)
+        basis = lagrange_basis(taus, (times - t[k]) / h[k])  # (K, d+1)
         return np.einsum("kij,kj->ki", coeffs[k], basis)
 
     force = np.append(v.U, v.U[-1])

@@ -32,7 +32,10 @@ def kelly():
 
 @pytest.fixture(scope="module")
 def kelly_solutions(kelly):
-    return {n: solve_scenario(_with_mesh(kelly, n), guess="linear") for n in (25, 50, 100)}
+    meshes = (25, 50, 100)  # uniform meshes as transcribed: no refinement, no fallbacks
+    return {
+        n: solve_scenario(_with_mesh(kelly, n), guess="linear", continuation=False) for n in meshes
+    }
 
 
 def test_kelly_reaches_published_optimum(kelly_solutions):
