@@ -2,13 +2,14 @@
 
 Every row of the collocation NLP belongs to one interval and depends only on that interval's
 variables ``z_k`` (:attr:`CollocationProblem.gather`); the objective is a sum of interval
-shares. So the gradient, the constraint Jacobian and the Hessian of the Lagrangian are sums of
-per-interval blocks: differentiate the small SX interval function once (exact sparsity,
-expanded), map the derivative over the mesh, and scatter the blocks' nonzeros into the global
-sparse pattern with a constant index map (summing where intervals share a variable, the final
-time). Building is then independent of ``N`` up to the index arithmetic, and the evaluation is
-the SX virtual machine's, without the symbolic differentiation of the whole mesh that a plain
-``nlpsol`` of the expanded NLP does (0.3 s at N = 100, 1.4 s at N = 400).
+shares. So the constraint Jacobian and the Hessian of the Lagrangian are sums of per-interval
+blocks: differentiate the small SX interval function once (exact sparsity, expanded), map the
+derivative over the mesh, and scatter the blocks' nonzeros into the global sparse pattern with
+a constant index map (summing where intervals share a variable, the final time). The
+objective's gradient is small and comes from plain MX AD. Building is then independent of
+``N`` up to the index arithmetic, and the evaluation is the SX virtual machine's, without the
+symbolic differentiation of the whole mesh that a plain ``nlpsol`` of the expanded NLP does
+(0.3 s at N = 100, 1.4 s at N = 400 on this machine).
 
 :func:`derivative_functions` returns the ``grad_f``, ``jac_g`` and ``hess_lag`` Functions in the
 signatures CasADi's Ipopt interface expects (``nlpsol`` options of those names).

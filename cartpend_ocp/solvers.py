@@ -8,7 +8,8 @@ time, so one built solver serves every scenario of its :class:`Structure` and Ip
 :class:`SolverCache` keeps the solvers this process has built (:data:`DEFAULT_CACHE` for
 :func:`cartpend_ocp.optimise.solve_problem`).
 
-With ``jit`` the NLP functions are generated as C, compiled once by the system's C compiler
+With ``jit`` the derivative functions (gradient, Jacobian, Hessian of the Lagrangian, where
+the evaluation time goes) are generated as C, compiled once by the system's C compiler
 into a shared library under :func:`cache_dir` named by the hash of the code, and loaded from
 there by every later build (also in other processes); without a compiler the NLP is
 evaluated by CasADi's virtual machine as usual.
@@ -128,21 +129,12 @@ def build_solver(
     log_path = _log_path()
     options = {**ipopt, **(WARM_START_OPTIONS if warm else {}), "output_file": log_path}
     functions = derivative_functions(problem)
-    nlp: dict | ca.Function = problem.nlp
     library = ""
     if jit and compiler() is not None:
-        nlp_function = ca.Function(
-            "nlp",
-            [problem.nlp["x"], problem.nlp["p"]],
-            [problem.nlp["f"], problem.nlp["g"]],
-            ["x", "p"],
-            ["f", "g"],
-        )
-        library = compile_functions([nlp_function, *functions.values()])
-        nlp = ca.external("nlp", library)
+        library = compile_functions(list(functions.values()))
         functions = {key: ca.external(f.name(), library) for key, f in functions.items()}
     settings = {"ipopt": options, "print_time": False, "error_on_fail": False, **functions}
-    solver = ca.nlpsol("ocp", "ipopt", nlp, settings)
+    solver = ca.nlpsol("ocp", "ipopt", problem.nlp, settings)
     return BuiltSolver(problem, solver, log_path, time.perf_counter() - start, library)
 
 

@@ -1,0 +1,104 @@
+"""Built solvers: assembled derivatives, reuse with new parameters, warm starts, JIT."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cartpend_ocp.config import load_scenario
+from cartpend_ocp.derivatives import derivative_functions
+from cartpend_ocp.guess import make_guess
+from cartpend_ocp.optimise import solve_problem
+from cartpend_ocp.solvers import SolverCache, compiler
+from cartpend_ocp.transcription import CollocationProblem, Structure, scenario_parameters
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def _with(scenario, **ocp):
+    return scenario.model_copy(update={"ocp": scenario.ocp.model_copy(update=ocp)})
+
+
+@pytest.fixture(scope="module")
+def kelly():
+    return _with(load_scenario(CONFIGS / "kelly_swingup.yaml"), intervals=30)
+
+
+def _neighbour(scenario):
+    """Model, limits and goal changed: parameters and bounds, same structure."""
+    model = scenario.model.model_copy(update={"pendulum_mass": 0.33, "rod_length": 0.55})
+    limits = scenario.limits.model_copy(update={"force": 25.0})
+    goal = scenario.task.goal.model_copy(update={"x": 0.8})
+    task = scenario.task.model_copy(update={"goal": goal})
+    return scenario.model_copy(update={"model": model, "limits": limits, "task": task})
+
+
+def _solve(scenario, cache, **kwargs):
+    problem = cache.problem(Structure.of(scenario))
+    guess = make_guess(scenario, "linear")
+    return solve_problem(problem, scenario, guess, "linear", cache=cache, **kwargs)
+
+
+@pytest.mark.parametrize("config", ["obstacle_course.yaml", "kelly_swingup.yaml"])
+def test_assembled_derivatives_match_casadi_ad(config):
+    """Jacobian and Hessian assembled per interval equal CasADi's AD of the whole NLP."""
+    scenario = _with(load_scenario(CONFIGS / config), intervals=4, degree=3)
+    problem = CollocationProblem(Structure.of(scenario))
+    nlp, functions = problem.nlp, derivative_functions(problem)
+    rng = np.random.default_rng(1)
+    w = rng.normal(size=problem.size)
+    p = scenario_parameters(scenario)
+    lam = rng.normal(size=nlp["g"].numel())
+    lam_g = ca.MX.sym("lam_g", nlp["g"].numel())
+    lagrangian = 0.7 * nlp["f"] + ca.dot(lam_g, nlp["g"])
+    reference = ca.Function(
+        "reference",
+        [nlp["x"], nlp["p"], lam_g],
+        [ca.jacobian(nlp["g"], nlp["x"]), ca.triu(ca.hessian(lagrangian, nlp["x"])[0])],
+    )
+    jac_ref, hess_ref = (m.full() for m in reference(w, p, lam))
+    _, jac = functions["jac_g"](w, p)
+    hess = functions["hess_lag"](w, p, 0.7, lam)
+    np.testing.assert_allclose(jac.full(), jac_ref, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(hess.full(), hess_ref, rtol=1e-10, atol=1e-10)
+    assert hess.sparsity().is_triu()
+
+
+def test_reused_solver_matches_a_fresh_one(kelly):
+    cache = SolverCache()
+    _solve(kelly, cache)
+    other = _neighbour(kelly)
+    reused = _solve(other, cache)
+    assert reused.build_seconds == 0.0  # the cached solver served it
+    fresh = _solve(other, SolverCache())
+    assert reused.solved and fresh.solved
+    assert reused.objective == pytest.approx(fresh.objective, rel=1e-8)
+    np.testing.assert_allclose(reused.trajectory.states, fresh.trajectory.states, atol=1e-6)
+
+
+def test_neighbour_warm_start_is_short_and_reaches_the_same_optimum(kelly):
+    cache = SolverCache()
+    source = _solve(kelly, cache)
+    other = _with(kelly).model_copy(
+        update={"model": kelly.model.model_copy(update={"pendulum_mass": 0.31})}
+    )
+    cold = _solve(other, cache)
+    warm = _solve(other, cache, iterate=source.iterate)
+    assert warm.solved and warm.warm_start == "neighbour"
+    assert warm.iterations < cold.iterations
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-7)
+
+
+def test_jit_matches_the_virtual_machine(kelly, tmp_path, monkeypatch):
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine: the JIT path is off")
+    monkeypatch.setenv("CARTPEND_OCP_CACHE", str(tmp_path))
+    plain = _solve(kelly, SolverCache())
+    compiled = _solve(_with(kelly, jit=True), SolverCache())
+    assert list((tmp_path / "jit").glob("nlp_*.so")), "no library in the disk cache"
+    assert compiled.solved and compiled.iterations == plain.iterations
+    assert compiled.objective == pytest.approx(plain.objective, rel=1e-10)
+    np.testing.assert_allclose(compiled.trajectory.states, plain.trajectory.states, atol=1e-9)
