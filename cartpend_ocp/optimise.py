@@ -187,10 +187,10 @@ def solve_problem(
 ) -> Solution:
     """Solve an already built problem for a scenario of its structure from ``guess``.
 
-    The Ipopt solver comes from ``cache`` (built on first use for the problem and options:
-    ``build_seconds`` is 0 for a cached one, else the problem's and the solver's). With ``iterate`` (a neighbouring run's
-    :attr:`Solution.iterate`) the solve starts from its primal and dual values, with Ipopt's
-    warm-start options, and ``guess`` is not used.
+    The Ipopt solver comes from ``cache``, built on first use for the problem and options
+    (``build_seconds``: 0 for a cached one, else the problem's and the solver's). With
+    ``iterate`` (a neighbouring run's :attr:`Solution.iterate`) the solve starts from its
+    primal and dual values, with Ipopt's warm-start options, and ``guess`` is not used.
     """
     built = time.perf_counter()
     jit = bool(getattr(scenario.ocp, "jit", False))
