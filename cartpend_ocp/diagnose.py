@@ -3,10 +3,13 @@
 :func:`diagnose` looks at a trajectory (the last Ipopt iterate, unpacked, even when the solve
 failed) under a scenario and lists every family that is violated - the dynamics between the
 nodes, the rail, the force limit, each obstacle by name, the start and goal states, the
-duration - with where and by how much, worst first. The rank is the violation divided by the
-verification's tolerance for it, so a 5 mm penetration (50x the 0.1 mm tolerance) ranks above
-a defect of 2e-3 (20x 1e-4). Hints that explain an infeasible task follow the violations:
-a force limit saturated over most of the horizon, a duration at its bound.
+duration - with where and by how much, worst first. A family is reported when it exceeds the
+verification's tolerance; the rank is the violation in units of what a user would call a
+real miss (:data:`SCALES`: 1 mm for the rail and the obstacles, a defect of 0.1 SI units,
+1 % of the force limit, :data:`BOUNDARY_SCALES` at the start and goal), so that when Ipopt
+spreads an infeasibility over the dynamics and an obstacle, the obstacle comes first.
+Hints that explain an infeasible task follow the violations: a force limit saturated over
+most of the horizon, a duration at its bound.
 """
 
 from __future__ import annotations
@@ -23,6 +26,10 @@ from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances
 
 STATE_UNITS = ("m", "rad", "m/s", "rad/s")
+SCALES = {"rail": 1e-3, "obstacle": 1e-3, "dynamics": 0.1, "force": 0.01}
+"""What counts as one unit of severity per family (SI units; force: share of the limit)."""
+BOUNDARY_SCALES = (1e-3, 1e-3, 1e-2, 1e-2)
+"""One unit of severity at the start and goal: 1 mm, 1 mrad, 1 cm/s, 10 mrad/s."""
 SATURATED = 0.99
 """Share of the force limit above which the force counts as saturated."""
 SATURATION_HINT = 0.5
@@ -36,7 +43,7 @@ class Violation:
     Attributes
     ----------
     family : ``dynamics``, ``rail``, ``force``, ``obstacle``, ``boundary``, ``duration``.
-    severity : the violation over its tolerance (dimensionless, > 1).
+    severity : the violation in units of :data:`SCALES` (dimensionless).
     text : what is violated, where and by how much.
     """
 
@@ -113,7 +120,7 @@ def _dynamics(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
     t0, t1 = trajectory.t[k], trajectory.t[k + 1]
     yield Violation(
         "dynamics",
-        float(worst[k] / tol.defect),
+        float(worst[k] / SCALES["dynamics"]),
         f"dynamics: the motion breaks the equations of motion on {int(bad.sum())} of "
         f"{worst.size} intervals, worst a defect of {errors[k, i]:.3g} {STATE_UNITS[i]} in "
         f"{STATE_NAMES[i]} on t = {t0:.2f}..{t1:.2f} s (tolerance {tol.defect:g})",
@@ -130,7 +137,7 @@ def _rail(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Toleran
     side = "left" if x[k] < low else "right"
     yield Violation(
         "rail",
-        float(excursion[k] / tol.rail),
+        float(excursion[k] / SCALES["rail"]),
         f"rail: the cart runs {excursion[k] * 1000:.1f} mm past the {side} end of the rail "
         f"[{low:g}, {high:g}] m at t = {times[k]:.2f} s",
     )
@@ -144,7 +151,7 @@ def _force(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
         return
     yield Violation(
         "force",
-        float(excess[k] / max(tol.force, 1e-3 * limit)),
+        float(excess[k] / (SCALES["force"] * limit)),
         f"force: |F| = {abs(trajectory.force[k]):.3g} N exceeds the limit {limit:g} N at "
         f"t = {trajectory.t[k]:.2f} s",
     )
@@ -168,7 +175,7 @@ def _obstacles(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: To
             what = f"approached within {distance[k] * 1000:.1f} mm"
         yield Violation(
             "obstacle",
-            float(short / tol.clearance),
+            float(short / SCALES["obstacle"]),
             f"{where} {what} at t = {times[k]:.2f} s (clearance {clearance * 1000:g} mm, "
             f"short by {short * 1000:.1f} mm)",
         )
@@ -184,7 +191,7 @@ def _boundary(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
             if error > tol.boundary:
                 yield Violation(
                     "boundary",
-                    float(error / tol.boundary),
+                    float(error / BOUNDARY_SCALES[i]),
                     f"{which}: {STATE_NAMES[i]} is {actual[i]:.4g} {STATE_UNITS[i]}, "
                     f"not {wanted:.4g} (off by {error:.3g})",
                 )
@@ -196,6 +203,6 @@ def _duration(scenario: Scenario, trajectory: Trajectory):
     if excess > 1e-9:
         yield Violation(
             "duration",
-            float(excess / 1e-9),
+            float(excess / 1e-3),
             f"duration: {T:.4g} s lies outside [{duration.min:g}, {duration.max:g}] s",
         )
