@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -28,12 +29,34 @@ from pydantic import (
 from cartpend_ocp.model import STATE_NAMES, CartPendulum, Friction
 from cartpend_ocp.obstacles import Box, Circle, Obstacle, rod_distance
 from cartpend_ocp.problems import ScenarioError, explain, read_yaml_mapping, show
+from cartpend_ocp.trajectory import Trajectory
 
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
-NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False, strict=True)]
+MAGNITUDE = 1.0e6
+"""Largest magnitude of any number in a scenario file (SI units): beyond it a value is a typo."""
+PositiveFloat = Annotated[float, Field(gt=0, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
+NonNegativeFloat = Annotated[float, Field(ge=0, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
+FiniteFloat = Annotated[float, Field(ge=-MAGNITUDE, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
 WARM_STARTS = ("analytic", "pumping", "linear")
 """The named warm starts; any other ``ocp.warm_start`` is the path of a ``trajectory.csv``."""
+MAX_COLLOCATION_POINTS = 10_000
+"""Cap on ``ocp.intervals * ocp.degree``: the NLP's size and solve time grow with it (2000 x 3
+without obstacles already takes several seconds; the shipped scenarios use at most 400)."""
+
+
+def _sane(low: float, high: float, unit: str) -> AfterValidator:
+    """Refuse a value outside ``[low, high]``, the range a cart-pendulum rig can have."""
+
+    def check(value: float) -> float:
+        if not low <= value <= high:
+            where = f"[{low:g}, {high:g}]" + (f" {unit}" if unit else "")
+            raise ValueError(f"must lie in {where}, got {value:g}")
+        return value
+
+    return AfterValidator(check)
+
+
+Mass = Annotated[PositiveFloat, _sane(1e-3, 1e3, "kg")]
+Length = Annotated[PositiveFloat, _sane(1e-3, 100.0, "m")]
 
 
 def _as_pair(value: Any) -> Any:
@@ -64,22 +87,22 @@ class FrictionConfig(_Strict):
     """b_pv [N m s]"""
     pendulum_coulomb: NonNegativeFloat = 0.0
     """b_pc [N m]"""
-    smoothing: PositiveFloat = 0.01
+    smoothing: Annotated[PositiveFloat, _sane(1e-4, 10.0, "m/s or rad/s")] = 0.01
     """eps [m/s or rad/s] of ``tanh(v / eps)``"""
 
 
 class ModelConfig(_Strict):
     """Physical parameters of the rig."""
 
-    cart_mass: PositiveFloat
+    cart_mass: Mass
     """M [kg]"""
-    pendulum_mass: PositiveFloat
+    pendulum_mass: Mass
     """m [kg]"""
-    rod_length: PositiveFloat
+    rod_length: Length
     """l [m], pivot to the bob's centre"""
-    gravity: PositiveFloat = 9.81
+    gravity: Annotated[PositiveFloat, _sane(1e-3, 1e3, "m/s^2")] = 9.81
     """g [m/s^2]"""
-    pulley_radius: PositiveFloat = 0.028
+    pulley_radius: Length = 0.028
     """r [m]; motor torque = F r"""
     friction: FrictionConfig = FrictionConfig()
 
@@ -126,8 +149,8 @@ class StateConfig(_Strict):
 class DurationConfig(_Strict):
     """Free final time in ``[min, max]`` [s]."""
 
-    min: PositiveFloat = 0.5
-    max: PositiveFloat = 6.0
+    min: Annotated[PositiveFloat, _sane(1e-3, 1e4, "s")] = 0.5
+    max: Annotated[PositiveFloat, _sane(1e-3, 1e4, "s")] = 6.0
 
     @model_validator(mode="after")
     def _ordered(self) -> DurationConfig:
@@ -194,7 +217,9 @@ class ObstacleItem(_Strict):
 
     @model_validator(mode="after")
     def _one_shape(self) -> ObstacleItem:
-        if (self.box is None) == (self.circle is None):
+        if self.box is not None and self.circle is not None:
+            raise ValueError("has both 'box' and 'circle' (one shape per item)")
+        if self.box is None and self.circle is None:
             raise ValueError("needs exactly one shape: 'box' or 'circle'")
         return self
 
@@ -244,16 +269,47 @@ class OcpConfig(_Strict):
     """compile the NLP functions to C (once per structure, cached on disk); off without a
     C compiler"""
 
+    @model_validator(mode="after")
+    def _size(self) -> OcpConfig:
+        points = self.intervals * self.degree
+        if points > MAX_COLLOCATION_POINTS:
+            raise ValueError(
+                f"intervals x degree = {self.intervals} x {self.degree} = {points} collocation "
+                f"points exceeds the cap of {MAX_COLLOCATION_POINTS} "
+                "(memory and solve time grow with it, 100 x 3 is typical)"
+            )
+        return self
+
 
 class SolverConfig(_Strict):
     """Ipopt settings; ``ipopt`` holds further options passed through."""
 
-    max_iter: Annotated[int, Field(ge=1, strict=True)] = 3000
-    tol: PositiveFloat = 1.0e-8
+    max_iter: Annotated[int, Field(ge=1, le=1_000_000, strict=True)] = 3000
+    tol: Annotated[PositiveFloat, _sane(1e-14, 1.0, "")] = 1.0e-8
     ipopt: dict[str, Any] = Field(default_factory=dict)
-    time_budget: PositiveFloat = 120.0
+    time_budget: Annotated[PositiveFloat, _sane(0.1, 1e5, "s")] = 120.0
     """wall time [s] for all attempts together (warm starts, homotopy, coarse mesh,
     refinement); each attempt is also capped by Ipopt's ``max_wall_time``"""
+
+    @field_validator("ipopt")
+    @classmethod
+    def _plain_options(cls, options: dict[str, Any]) -> dict[str, Any]:
+        problems = [line for key, value in options.items() for line in _option_problems(key, value)]
+        if problems:
+            raise ValueError("; ".join(problems))
+        return options
+
+
+def _option_problems(key: Any, value: Any) -> Iterator[str]:
+    """What is wrong with one Ipopt option: a name, and a text, whole or finite number."""
+    if not isinstance(key, str) or not key.isidentifier():
+        yield f"{show(key)} is not an option name"
+    elif isinstance(value, bool) or not isinstance(value, str | int | float):
+        yield f"{key}: expected text or a number, got {show(value)}"
+    elif isinstance(value, float) and not math.isfinite(value):
+        yield f"{key}: must be a finite number, got {show(value)}"
+    elif key == "max_wall_time" and not (isinstance(value, int | float) and value > 0):
+        yield f"max_wall_time: must be a number of seconds > 0, got {show(value)}"
 
 
 # --- the scenario -----------------------------------------------------------------------------
@@ -380,11 +436,37 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
 
 
 def _check_warm_start(scenario: Scenario) -> None:
+    """A warm-start CSV must exist and read as a trajectory (header, numbers, times)."""
     value = scenario.ocp.warm_start
-    if value not in WARM_STARTS and not Path(value).is_file():
+    if value in WARM_STARTS:
+        return
+    if not Path(value).is_file():
         raise ScenarioError(
             [f"ocp.warm_start: {value}: no such file (or use {' or '.join(WARM_STARTS)})"]
         )
+    try:
+        Trajectory.read_csv(value)
+    except ValueError as err:
+        raise ScenarioError([f"ocp.warm_start: {err}"]) from None
+
+
+def validated(scenario: Scenario | dict[str, Any]) -> Scenario:
+    """``scenario`` checked again (a copy made with ``model_copy(update=...)`` is not).
+
+    For the Python entry points: a mapping is parsed, a :class:`Scenario` re-validated.
+
+    Raises
+    ------
+    ScenarioError
+        One line per problem, naming the key.
+    TypeError
+        For anything else.
+    """
+    if isinstance(scenario, dict):
+        return parse_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"expected a Scenario or a mapping, got {type(scenario).__name__}")
+    return parse_scenario(scenario.model_dump(mode="python"))
 
 
 def _partial_boundary_problems(data: Any) -> list[str]:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from cartpend_ocp.config import Scenario
+from cartpend_ocp.config import Scenario, validated
 from cartpend_ocp.guess import initial_variables, make_guess
 from cartpend_ocp.solvers import DEFAULT_CACHE, SolverCache, log_size, read_log
 from cartpend_ocp.trajectory import Trajectory
@@ -143,7 +143,13 @@ def solve_scenario(
     tolerances : what the verification accepts.
     feasibility : with a zero objective: can the task be done at all?
     continuation : False: only the first attempt (no fallbacks, no refinement).
+
+    Raises
+    ------
+    ScenarioError
+        For a scenario (or mapping) that does not validate, one line per problem.
     """
+    scenario = validated(scenario)  # bad input is refused here, before CasADi sees it
     if feasibility:
         scenario = feasibility_scenario(scenario)
     if continuation:

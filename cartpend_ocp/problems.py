@@ -85,7 +85,8 @@ def explain(err: ValidationError, root: type[BaseModel]) -> list[str]:
         if not loc:  # a whole-model check: its message names its own keys
             lines.extend(_reason(problem, loc, root).split("; "))
             continue
-        lines.append(f"{key_path(loc)}: {_reason(problem, loc, root)}")
+        reason = _reason(problem, loc, root)
+        lines.extend(f"{key_path(loc)}: {part}" for part in reason.split("; "))
     return lines
 
 
@@ -111,6 +112,8 @@ _TYPE_NAMES = {
     "model_type": "a mapping of keys",
     "model_attributes_type": "a mapping of keys",
     "bool_type": "true or false",
+    "tuple_type": "a list",
+    "list_type": "a list",
 }
 
 _BOUNDS = {

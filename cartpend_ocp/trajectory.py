@@ -64,10 +64,7 @@ class Trajectory:
                 f"trajectory: t {t.shape}, states {states.shape} and force {force.shape} "
                 "do not match (expected (K,), (K, 4), (K,))"
             )
-        if t.size < 2 or np.any(np.diff(t) <= 0):
-            raise ValueError("trajectory: needs at least 2 strictly increasing times")
-        if not (np.all(np.isfinite(states)) and np.all(np.isfinite(force))):
-            raise ValueError("trajectory: states and force must be finite")
+        _check_values(t, states, force)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "states", states)
         object.__setattr__(self, "force", force)
@@ -156,7 +153,12 @@ class Trajectory:
     @classmethod
     def read_csv(cls, path: str | Path, label: str = "") -> Trajectory:
         """Read a trajectory CSV; raises ``ValueError`` naming the file and the problem."""
-        return cls.from_csv_text(Path(path).read_text(), label=label, source=str(path))
+        try:
+            text = Path(path).read_text()
+        except (OSError, UnicodeDecodeError) as err:
+            reason = getattr(err, "strerror", None) or "not a text file"
+            raise ValueError(f"{path}: cannot be read ({reason})") from None
+        return cls.from_csv_text(text, label=label, source=str(path))
 
     @classmethod
     def from_csv_text(cls, text: str, label: str = "", source: str = "<csv>") -> Trajectory:
@@ -169,19 +171,39 @@ class Trajectory:
             try:
                 values = [float(v) for v in line.split(",")]
             except ValueError:
-                raise ValueError(f"{source}: line {number}: not a number in '{line}'") from None
+                shown = line if len(line) <= 60 else line[:57] + "..."
+                raise ValueError(f"{source}: line {number}: not a number in '{shown}'") from None
             if len(values) != 6:
                 raise ValueError(f"{source}: line {number}: expected 6 values, got {len(values)}")
             if not np.all(np.isfinite(values)):
                 raise ValueError(f"{source}: line {number}: NaN or infinite value")
             rows.append(values)
         if len(rows) < 2:
-            raise ValueError(f"{source}: needs at least 2 rows of data")
+            raise ValueError(f"{source}: needs at least 2 rows of data, got {len(rows)}")
         data = np.array(rows)
         if np.any(np.diff(data[:, 0]) <= 0):
             bad = int(np.argmax(np.diff(data[:, 0]) <= 0)) + 3
             raise ValueError(f"{source}: line {bad}: times must increase strictly")
         return cls(t=data[:, 0], states=data[:, 1:5], force=data[:, 5], label=label)
+
+
+def _check_values(t: np.ndarray, states: np.ndarray, force: np.ndarray) -> None:
+    """Refuse non-finite entries and times that do not increase, naming the first."""
+    for name, values in (("t", t), ("states", states), ("force", force)):
+        bad = np.argwhere(~np.isfinite(values))
+        if bad.size:
+            index = ", ".join(str(int(i)) for i in bad[0])
+            value = values[tuple(bad[0])]
+            raise ValueError(f"trajectory: {name}[{index}] is {value!r}, not finite")
+    if t.size < 2:
+        raise ValueError(f"trajectory: needs at least 2 times, got {t.size}")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        raise ValueError(
+            f"trajectory: times must increase strictly, but t[{k}] = {t[k]!r} "
+            f"follows t[{k - 1}] = {t[k - 1]!r}"
+        )
 
 
 def _hermite(t: np.ndarray, states: np.ndarray, times: np.ndarray) -> np.ndarray:

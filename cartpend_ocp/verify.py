@@ -108,8 +108,12 @@ def interval_defects(model: CartPendulum, trajectory: Trajectory) -> np.ndarray:
     """Defect (N,) of each interval: ``|integrated end - next node|_inf``."""
     s0, F = trajectory.states[:-1], trajectory.force[:-1]
     h = np.diff(trajectory.t)
-    ends = _integrate_intervals(model, s0, F, h)
-    return np.max(np.abs(ends - trajectory.states[1:]), axis=1)
+    try:
+        ends = _integrate_intervals(model, s0, F, h)
+    except RuntimeError:  # the integrator gave up (stiff or diverging): unverifiable
+        return np.full(h.size, np.inf)
+    defects = np.max(np.abs(ends - trajectory.states[1:]), axis=1)
+    return np.where(np.isfinite(defects), defects, np.inf)
 
 
 def dense_states(trajectory: Trajectory, samples: int) -> np.ndarray:

@@ -179,7 +179,7 @@ def test_a_warm_start_path_is_relative_to_the_file(tmp_path: Path):
 
 @settings(max_examples=30, deadline=None)
 @given(
-    masses=st.tuples(*[st.floats(1e-3, 1e3, allow_nan=False)] * 3),
+    masses=st.tuples(*[st.floats(1e-3, 1e3, allow_nan=False)] * 2, st.floats(1e-3, 100.0)),
     rail=st.floats(0.25, 10.0),
 )
 def test_any_physical_scenario_round_trips(masses, rail):
