@@ -1,0 +1,312 @@
+"""``results.md`` from the benchmark results (see :mod:`run`)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from suites import fitted_exponent
+
+NOTE = (
+    "Measured on a shared 2-core machine while other engineers ran test suites on it: "
+    "absolute times are noisy (load average at the start: {load}); ratios come from the same "
+    "run. Times are medians of the repeats with min-max in brackets."
+)
+
+NOTES = """How it is measured:
+
+- *build* is everything structure-only: the collocation NLP, its derivatives, the Ipopt
+  instance (a fresh solver cache each repeat); *solve* is the Ipopt call alone. Guess
+  construction and the independent verification are in neither (they are in the throughput).
+- Every solve is one Ipopt attempt (`solve_scenario(..., continuation=False)` or
+  `solve_problem`), so warm starts compare like with like; the package's default fallback
+  attempts and refinement (`continuation.py`) are not measured here.
+- The baseline is `benchmarks/baseline_opti.py` as written (Opti with MX, one `subject_to` per
+  collocation point, no expansion), run in this process; it is slower here than the Opti row
+  of FINDINGS.md, so the speed-up over the best peer there (SX `nlpsol`, 0.47 s) is smaller.
+- Build and solve against N run in a fresh process per N, so peak memory is that run's own.
+- Throughput uses persistent worker processes; `cartpend-ocp batch` still starts one process
+  per run (crash isolation), where a solver cannot be reused across runs.
+"""
+
+
+def markdown(r: dict[str, Any]) -> str:
+    """The whole report."""
+    load = ", ".join(f"{x:.2f}" for x in r["machine"]["load_average"])
+    parts = [
+        f"# cartpend_ocp speed benchmarks ({r['mode']} mode, {r['seconds']:.0f} s)\n",
+        NOTE.format(load=load) + "\n",
+        f"CasADi {r['machine']['casadi']}, Python {r['machine']['python']}, "
+        f"{r['machine']['cpus']} CPUs.\n",
+        NOTES,
+        "## Headline\n",
+        headline(r),
+        "## Targets\n",
+        targets(r),
+        "## Build and solve against N\n",
+        scaling_table(r["kelly"] + r["course"]),
+        exponents(r),
+        "## Warm starts\n",
+        warm_table(r["warm_starts"]),
+        "## Batch throughput\n",
+        throughput_table(r["throughput"]),
+        "## Time to accuracy (Kelly, verified interval defect < 1e-6)\n",
+        accuracy_table(r["accuracy"]),
+    ]
+    return "\n".join(parts)
+
+
+def _row(cells: list[Any]) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = [_row(header), _row(["---"] * len(header)), *(_row(r) for r in rows)]
+    return "\n".join(lines) + "\n"
+
+
+def _spread(value: dict[str, float] | float, scale: float = 1000.0) -> str:
+    if isinstance(value, dict):
+        m, lo, hi = (scale * value[k] for k in ("median", "low", "high"))
+        return f"{m:.3g} ({lo:.3g}-{hi:.3g})"
+    return f"{scale * value:.3g}"
+
+
+def _median(value: dict[str, float] | float) -> float:
+    return value["median"] if isinstance(value, dict) else value
+
+
+def _kelly(r: dict[str, Any], n: int = 100) -> dict[str, Any] | None:
+    return next((row for row in r["kelly"] if row["intervals"] == n), None)
+
+
+def _warm(r: dict[str, Any], case: str) -> dict[str, Any] | None:
+    return next((w for w in r["warm_starts"] if w["case"] == case), None)
+
+
+def headline(r: dict[str, Any]) -> str:
+    """Kelly N = 100: baseline vs ours, JIT, re-solve; the course's warm start."""
+    base, ours = r["baseline"], _kelly(r)
+    jit = next((j for j in r["jit"] if j.get("intervals") == 100), {"skipped": "not run"})
+    rows = [
+        [
+            "Opti/MX baseline (plain)",
+            _spread(base["build_seconds"]),
+            _spread(base["solve_seconds"]),
+            _spread(base["total_seconds"]),
+            base["iterations"],
+            "1",
+        ]
+    ]
+    if ours:
+        rows.append(_ours_row("cartpend_ocp (cold build)", ours, base))
+    if "skipped" not in jit:
+        rows.append(_ours_row("cartpend_ocp, ocp.jit (library cached)", jit, base))
+        rows.append(["  first JIT build (compiles)", _spread(jit["first_build_seconds"]), "", ""])
+    kelly = _warm(r, "kelly")
+    if kelly:
+        n = kelly["neighbour"]
+        rows.append(["re-solve from a neighbour", "0 (built)", _spread(n["solve_seconds"]), ""])
+        rows[-1] += [n["iterations"], ""]
+    header = ["Kelly swing-up, N=100, Radau d=3", "build ms", "solve ms", "total ms", "iter"]
+    return _table([*header, "speed-up"], rows)
+
+
+def _ours_row(label: str, ours: dict[str, Any], base: dict[str, Any]) -> list[Any]:
+    speedup = _median(base["total_seconds"]) / _median(ours["total_seconds"])
+    return [
+        label,
+        _spread(ours["build_seconds"]),
+        _spread(ours["solve_seconds"]),
+        _spread(ours["total_seconds"]),
+        ours["iterations"],
+        f"{speedup:.2f}",
+    ]
+
+
+def scaling_table(rows: list[dict[str, Any]]) -> str:
+    """One row per case and N."""
+    body = [
+        [
+            row["case"],
+            row["intervals"],
+            row["guess"],
+            row["status"],
+            _spread(row["build_seconds"]),
+            _spread(row["solve_seconds"]),
+            row["iterations"],
+            f"{100 * row['function_share']:.0f} %",
+            f"{100 * row['linear_solver_share']:.0f} %",
+            f"{row['peak_rss_mib']:.0f} (+{row['peak_increase_mib']:.0f})",
+        ]
+        for row in rows
+    ]
+    header = ["case", "N", "guess", "status", "build ms", "solve ms", "iter"]
+    header += ["f-evals of Ipopt", "linear solver of Ipopt", "peak MiB (+ over imports)"]
+    return _table(header, body)
+
+
+def exponents(r: dict[str, Any]) -> str:
+    """Fitted exponents of time and memory in N over N >= 50."""
+    lines = []
+    for case in ("kelly", "course"):
+        rows = r[case]
+        fits = {k: fitted_exponent(rows, k) for k in ("build_seconds", "solve_seconds")}
+        fits["peak_increase_mib"] = fitted_exponent(rows, "peak_increase_mib")
+        text = ", ".join(f"{k}: {v:.2f}" for k, v in fits.items() if not math.isnan(v))
+        lines.append(f"- {case}: fitted exponent of N (N >= 50): {text or 'too few meshes'}")
+    return "\n".join(lines) + "\n"
+
+
+def warm_table(items: list[dict[str, Any]]) -> str:
+    """Iterations and time per warm start."""
+    body = []
+    for w in items:
+        for name in ("analytic", "linear", "neighbour"):
+            f = w[name]
+            label = f"neighbour ({f['change']})" if name == "neighbour" else name
+            row = [w["case"], w["intervals"], label, f["status"], f["iterations"]]
+            body.append([*row, _spread(f["solve_seconds"]), f"{f['objective']:.6g}"])
+        mesh = w["mesh_continuation"]
+        if "fine" in mesh:
+            c, f = mesh["coarse"], mesh["fine"]
+            label = f"mesh continuation (N/4 then N; {c['iterations']} + {f['iterations']} iter)"
+            row = [w["case"], w["intervals"], label, f["status"], f["iterations"]]
+            body.append(
+                [*row, f"{1000 * mesh['total_seconds']:.3g} (both)", f"{f['objective']:.6g}"]
+            )
+    header = ["case", "N", "warm start", "status", "iter", "solve ms", "objective"]
+    return _table(header, body)
+
+
+def throughput_table(rows: list[dict[str, Any]]) -> str:
+    """Runs per second by workers and reuse."""
+    body = [
+        [
+            row["case"],
+            row["intervals"],
+            row["runs"],
+            row["workers"],
+            "yes" if row["reuse"] else "no (rebuild per run)",
+            f"{row['seconds']:.2f}",
+            f"{row['runs_per_second']:.1f}",
+            f"{row['nlp_seconds']:.2f}",
+            f"{row['solved']}/{row['runs']}",
+        ]
+        for row in rows
+    ]
+    header = ["case", "N", "runs", "workers", "solver reuse", "wall s", "runs/s"]
+    header += ["build + solve s (sum over runs)", "solved"]
+    note = (
+        "Each run: guess, solve and the independent verification (CVODES per interval), "
+        "in persistent worker processes (multiprocessing, spawn), timed after start-up.\n"
+    )
+    return _table(header, body) + "\n" + note
+
+
+def accuracy_table(rows: list[dict[str, Any]]) -> str:
+    """Per degree, the cheapest mesh reaching the accuracy."""
+    body = []
+    for row in rows:
+        best = row["best"]
+        tried = ", ".join(f"N={t['intervals']}: {t['max_defect']:.1e}" for t in row["tried"])
+        if best is None:
+            body.append([row["degree"], "not reached", "", "", tried])
+        else:
+            time_ms = f"{1000 * best['solve_seconds']:.3g}"
+            body.append([row["degree"], best["intervals"], time_ms, best["iterations"], tried])
+    return _table(["degree", "N", "solve ms", "iter", "max defect tried"], body)
+
+
+def targets(r: dict[str, Any]) -> str:
+    """Each target of issue 6, met or not, with the measured numbers."""
+    checks = list(_target_checks(r))
+    body = [[name, "met" if ok else "NOT met", text] for name, ok, text in checks]
+    return _table(["target", "", "measured"], body)
+
+
+def _target_checks(r: dict[str, Any]):
+    base, ours = r["baseline"], _kelly(r)
+    if ours:
+        speedup = _median(base["total_seconds"]) / _median(ours["total_seconds"])
+        yield "Kelly N=100 build+solve >= 2x faster than Opti/MX", speedup >= 2, f"{speedup:.2f}x"
+    kelly = _warm(r, "kelly")
+    if kelly:
+        n = kelly["neighbour"]
+        ms = 1000 * _median(n["solve_seconds"])
+        ok = ms < 20 and n["iterations"] <= 8
+        yield (
+            "re-solve from a neighbour < 20 ms, <= 8 iterations",
+            ok,
+            f"{ms:.3g} ms, {n['iterations']} iter",
+        )
+    yield from _course_checks(r)
+    yield from _scaling_checks(r)
+    yield from _throughput_checks(r["throughput"])
+
+
+def _course_checks(r: dict[str, Any]):
+    course = _warm(r, "course")
+    if not course:
+        return
+    a, s = course["analytic"], course["linear"]
+    share = a["iterations"] / max(s["iterations"], 1)
+    ok = share <= 0.6 or (a["status"] == "solved" and s["status"] != "solved")
+    text = f"analytic {a['iterations']} iter ({a['status']}), "
+    text += f"straight line {s['iterations']} ({s['status']})"
+    yield (
+        "course N=100: analytic <= 60 % of straight-line iterations (or converges where it fails)",
+        ok,
+        text,
+    )
+    total = a["solve_seconds"] + _course_build(r)
+    yield "course N=100: build + solve < 1 s", total < 1.0, f"{total:.2f} s (analytic guess)"
+
+
+def _course_build(r: dict[str, Any]) -> float:
+    """The course's build at N=100: its scaling row, else the warm-start run's first build."""
+    row = next((x for x in r["course"] if x["intervals"] == 100), None)
+    if row:
+        return _median(row["build_seconds"])
+    return _warm(r, "course")["analytic"]["solution_build_seconds"]
+
+
+def _scaling_checks(r: dict[str, Any]):
+    row = _kelly(r, 200)
+    if row:
+        share = row["function_share"]
+        yield (
+            "function evaluations <= 15 % of Ipopt's time at N=200 (Kelly)",
+            share <= 0.15,
+            f"{100 * share:.0f} %",
+        )
+    jit = next((j for j in r["jit"] if j.get("intervals") == 200), None)
+    if jit:
+        share = jit["function_share"]
+        yield "the same with ocp.jit", share <= 0.15, f"{100 * share:.0f} %"
+    for case in ("kelly", "course"):
+        rows = [{**x, "solve_per_iteration": _per_iteration(x)} for x in r[case]]
+        for key in ("build_seconds", "solve_seconds", "solve_per_iteration", "peak_increase_mib"):
+            slope = fitted_exponent(rows, key)
+            if not math.isnan(slope):
+                name = f"{case} {key} no worse than linear in N, 50-400 (exponent <= 1.1)"
+                yield name, slope <= 1.1, f"exponent {slope:.2f}"
+
+
+def _per_iteration(row: dict[str, Any]) -> float:
+    return _median(row["solve_seconds"]) / max(row["iterations"], 1)
+
+
+def _throughput_checks(rows: list[dict[str, Any]]):
+    def rate(workers: int, reuse: bool) -> float:
+        return next(
+            x["runs_per_second"] for x in rows if x["workers"] == workers and x["reuse"] is reuse
+        )
+
+    reuse_gain = rate(1, True) / rate(1, False)
+    runs = rows[0]["runs"]
+    nlp = {x["reuse"]: x["nlp_seconds"] for x in rows if x["workers"] == 1}
+    text = f"{reuse_gain:.2f}x per run; {nlp[False] / nlp[True]:.2f}x in build + solve alone"
+    yield f"sweep ({runs} runs) with reuse >= 4x faster than rebuilding", reuse_gain >= 4, text
+    parallel = rate(2, True) / rate(1, True)
+    yield "2 workers >= 1.7x the throughput of 1", parallel >= 1.7, f"{parallel:.2f}x"

@@ -1,0 +1,113 @@
+"""Speed benchmarks of cartpend_ocp: ``python benchmarks/run.py [--quick] [--out DIR]``.
+
+Measures in one run on one machine: build and solve time against N for Kelly's swing-up and the
+default obstacle course, the plain Opti/MX baseline and the speed-up over it, the JIT path,
+warm starts (analytic, straight line, neighbouring solution, mesh continuation), the
+throughput of a one-structure sweep with 1 and 2 workers with and without solver reuse, and
+the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
+Writes ``results.json`` and ``results.md`` (default: beside this file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+PLANS = {
+    "full": {
+        "repeats": 5,
+        "kelly_meshes": [25, 50, 100, 200, 400],
+        "course_meshes": [25, 50, 100, 200, 400],
+        "course_repeats": 1,
+        "warm_cases": ["kelly", "course"],
+        "sweep_runs": 100,
+        "sweep_intervals": 50,
+        "degrees": [1, 2, 3, 4, 5],
+        "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
+    },
+    "quick": {
+        "repeats": 3,
+        "kelly_meshes": [25, 50, 100, 200],
+        "course_meshes": [25],
+        "course_repeats": 1,
+        "warm_cases": ["kelly", "course"],
+        "sweep_runs": 24,
+        "sweep_intervals": 40,
+        "degrees": [2, 3, 4],
+        "accuracy_meshes": [20, 40, 80, 160],
+    },
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks and write the results."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a smaller plan (about a minute)")
+    parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
+    args = parser.parse_args(argv)
+    mode = "quick" if args.quick else "full"
+    results = run_plan(mode, PLANS[mode])
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
+    from report import markdown
+
+    (args.out / "results.md").write_text(markdown(results))
+    print(f"wrote {args.out / 'results.md'} and results.json in {results['seconds']:.0f} s")
+    return 0
+
+
+def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
+    """Every suite of the plan; the results as plain data."""
+    import suites
+
+    begin = time.perf_counter()
+    out: dict[str, Any] = {"mode": mode, "plan": plan, "machine": _machine()}
+    steps = {
+        "baseline": lambda: suites.baseline(plan["repeats"]),
+        "kelly": lambda: suites.scaling("kelly", plan["kelly_meshes"], plan["repeats"], "linear"),
+        "course": lambda: suites.scaling(
+            "course", plan["course_meshes"], plan["course_repeats"], "analytic"
+        ),
+        "jit": lambda: suites.jit([100, 200], plan["repeats"]),
+        "warm_starts": lambda: [
+            suites.warm_starts(case, 100, plan["repeats"]) for case in plan["warm_cases"]
+        ],
+        "throughput": lambda: [
+            suites.throughput("kelly", plan["sweep_runs"], plan["sweep_intervals"], w, reuse)
+            for reuse in (True, False)
+            for w in (1, 2)
+        ],
+        "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
+    }
+    for name, step in steps.items():
+        started = time.perf_counter()
+        out[name] = step()
+        print(f"{name}: {time.perf_counter() - started:.1f} s", flush=True)
+    out["seconds"] = time.perf_counter() - begin
+    return out
+
+
+def _machine() -> dict[str, Any]:
+    import os
+
+    import casadi
+
+    return {
+        "python": platform.python_version(),
+        "casadi": casadi.__version__,
+        "cpus": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
+        "platform": platform.platform(),
+    }
+
+
+if __name__ == "__main__":
+    sys.exit(main())

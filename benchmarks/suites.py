@@ -1,0 +1,185 @@
+"""The benchmark suites; each returns plain data (written to JSON by :mod:`run`)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+from baseline_opti import build_and_solve as baseline_build_and_solve
+from cases import neighbour, scenario, sweep
+from measure import Spread, build_and_solve, figures, in_fresh_process, repeat
+
+from cartpend_ocp.optimise import solve_problem, solve_scenario
+from cartpend_ocp.solvers import DEFAULT_CACHE, compiler
+from cartpend_ocp.transcription import Structure
+
+
+# --- build and solve against N ---------------------------------------------------------------
+def scaling(case: str, meshes: list[int], repeats: int, guess: str) -> list[dict[str, Any]]:
+    """Build and solve ``case`` from ``guess`` at each N, in a fresh process per N."""
+    rows = []
+    for intervals in meshes:
+        row = in_fresh_process(_scaling_point, case, intervals, repeats, guess)
+        rows.append({"case": case, "intervals": intervals, "guess": guess, **row})
+    return rows
+
+
+def _scaling_point(case: str, intervals: int, repeats: int, guess: str) -> dict[str, Any]:
+    problem = scenario(case, intervals=intervals)
+    return repeat(lambda: build_and_solve(problem, guess), repeats)
+
+
+def fitted_exponent(rows: list[dict[str, Any]], key: str, low: int = 50) -> float:
+    """Slope of ``log key`` against ``log N`` over the rows with ``N >= low``."""
+    use = [r for r in rows if r["intervals"] >= low]
+    if len(use) < 2:
+        return float("nan")
+    n = np.log([r["intervals"] for r in use])
+    values = [r[key]["median"] if isinstance(r[key], dict) else r[key] for r in use]
+    return float(np.polyfit(n, np.log(values), 1)[0])
+
+
+# --- the plain Opti baseline and JIT -----------------------------------------------------------
+def baseline(repeats: int, intervals: int = 100) -> dict[str, Any]:
+    """Kelly's swing-up by the plain Opti/MX transcription (benchmarks/baseline_opti.py)."""
+    runs = [baseline_build_and_solve(intervals) for _ in range(repeats)]
+    return {
+        "intervals": intervals,
+        "iterations": runs[-1].iterations,
+        "objective": runs[-1].objective,
+        "success": runs[-1].success,
+        "build_seconds": asdict(Spread.of([r.build_seconds for r in runs])),
+        "solve_seconds": asdict(Spread.of([r.solve_seconds for r in runs])),
+        "total_seconds": asdict(Spread.of([r.build_seconds + r.solve_seconds for r in runs])),
+    }
+
+
+def jit(meshes: list[int], repeats: int) -> list[dict[str, Any]]:
+    """Kelly with ``ocp.jit``: first build (compiles), then builds from the disk cache."""
+    if compiler() is None:
+        return [{"skipped": "no C compiler found"}]
+    rows = []
+    for intervals in meshes:
+        problem = scenario("kelly", intervals=intervals, jit=True)
+        first = in_fresh_process(_jit_first, problem)
+        cached = repeat(lambda p=problem: build_and_solve(p), repeats)
+        rows.append(
+            {"intervals": intervals, "first_build_seconds": first["build_seconds"], **cached}
+        )
+    return rows
+
+
+def _jit_first(problem) -> dict[str, Any]:
+    import os
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        os.environ["CARTPEND_OCP_CACHE"] = folder  # a cold disk cache (this process only)
+        return build_and_solve(problem)
+
+
+# --- warm starts ----------------------------------------------------------------------------
+def warm_starts(case: str, intervals: int, repeats: int) -> dict[str, Any]:
+    """Iterations and solve time from the analytic and linear guesses and from a neighbour."""
+    base = scenario(case, intervals=intervals)
+    out: dict[str, Any] = {"case": case, "intervals": intervals}
+    solutions = {}
+    for guess in ("analytic", "linear"):
+        solutions[guess] = solve_scenario(base, guess=guess, continuation=False)
+        out[guess] = figures(solutions[guess])
+    source = solutions["analytic"] if solutions["analytic"].solved else solutions["linear"]
+    out["neighbour"] = _from_neighbour(case, base, source, repeats)
+    out["mesh_continuation"] = _mesh_continuation(base, intervals)
+    return out
+
+
+def _from_neighbour(case, base, source, repeats: int) -> dict[str, Any]:
+    """Re-solve the built NLP for a neighbouring scenario from ``source``'s primal-dual point."""
+    other = neighbour(case, base)
+    problem = DEFAULT_CACHE.problem(Structure.of(other))
+    solve_problem(problem, other, None, iterate=source.iterate)  # builds the warm solver
+    runs = [
+        figures(solve_problem(problem, other, None, iterate=source.iterate)) for _ in range(repeats)
+    ]
+    out = dict(runs[-1])
+    out["solve_seconds"] = asdict(Spread.of([r["solve_seconds"] for r in runs]))
+    out["change"] = "pendulum mass +3 %"
+    return out
+
+
+def _mesh_continuation(base, intervals: int) -> dict[str, Any]:
+    """Solve on N/4 intervals from the scenario's own warm start, then on N from that."""
+    coarse_scenario = base.model_copy(
+        update={"ocp": base.ocp.model_copy(update={"intervals": max(intervals // 4, 5)})}
+    )
+    begin = time.perf_counter()
+    coarse = solve_scenario(coarse_scenario, continuation=False)
+    if coarse.trajectory is None:
+        return {"status": "coarse solve failed", "coarse": figures(coarse)}
+    fine = solve_scenario(base, guess=coarse.trajectory, continuation=False)
+    total = time.perf_counter() - begin
+    return {"coarse": figures(coarse), "fine": figures(fine), "total_seconds": total}
+
+
+# --- batch throughput -----------------------------------------------------------------------
+def throughput(case: str, runs: int, intervals: int, workers: int, reuse: bool) -> dict[str, Any]:
+    """Runs per second of a one-structure sweep on ``workers`` processes."""
+    import multiprocessing
+
+    scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=_warm_up) as pool:
+        pool.map(_sleep, [0.2] * workers)  # every worker started and imported
+        begin = time.perf_counter()
+        results = pool.map(_sweep_run, [(s, reuse) for s in scenarios], chunksize=1)
+        wall = time.perf_counter() - begin
+    solved = sum(r["status"] == "solved" for r in results)
+    return {
+        "case": case,
+        "intervals": intervals,
+        "runs": runs,
+        "workers": workers,
+        "reuse": reuse,
+        "seconds": wall,
+        "runs_per_second": runs / wall,
+        "solved": solved,
+        "median_iterations": float(np.median([r["iterations"] for r in results])),
+        "nlp_seconds": float(sum(r["nlp_seconds"] for r in results)),
+    }
+
+
+def _warm_up() -> None:
+    import cartpend_ocp.optimise  # noqa: F401
+
+
+def _sleep(seconds: float) -> None:
+    time.sleep(seconds)
+
+
+def _sweep_run(item) -> dict[str, Any]:
+    scenario_, reuse = item
+    if not reuse:
+        DEFAULT_CACHE.clear()
+    solution = solve_scenario(scenario_, continuation=False)
+    nlp = solution.build_seconds + solution.solve_seconds
+    return {"status": solution.status, "iterations": solution.iterations, "nlp_seconds": nlp}
+
+
+# --- time to accuracy -----------------------------------------------------------------------
+def accuracy(degrees: list[int], meshes: list[int], target: float = 1e-6) -> list[dict]:
+    """Per degree: the least solve time whose verified interval defect is below ``target``."""
+    rows = []
+    for degree in degrees:
+        tried = []
+        for intervals in meshes:
+            problem = scenario("kelly", intervals=intervals, degree=degree)
+            fig = build_and_solve(problem)
+            tried.append({"intervals": intervals, **fig})
+            if fig["status"] == "solved" and fig["max_defect"] < target:
+                break
+        good = [t for t in tried if t["status"] == "solved" and t["max_defect"] < target]
+        best = min(good, key=lambda t: t["solve_seconds"]) if good else None
+        rows.append({"degree": degree, "target": target, "best": best, "tried": tried})
+    return rows

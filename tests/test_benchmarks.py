@@ -1,0 +1,37 @@
+"""The benchmark script runs end to end in its quick mode and writes well-formed results."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
+SECTIONS = ("baseline", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy")
+
+
+@pytest.mark.slow
+def test_quick_benchmark_writes_results(tmp_path):
+    command = [sys.executable, str(SCRIPT), "--quick", "--out", str(tmp_path)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["mode"] == "quick"
+    for section in SECTIONS:
+        assert results[section], section
+    for row in results["kelly"]:
+        assert row["iterations"] > 0 and row["solve_seconds"]["median"] > 0
+        assert 0 < row["function_share"] < 1 and row["peak_rss_mib"] > 0
+    assert {(t["workers"], t["reuse"]) for t in results["throughput"]} == {
+        (1, True),
+        (2, True),
+        (1, False),
+        (2, False),
+    }
+    report = (tmp_path / "results.md").read_text()
+    for heading in ("## Headline", "## Targets", "## Warm starts", "## Batch throughput"):
+        assert heading in report
+    assert "nan" not in report.split("## Targets")[1].split("##")[0]
