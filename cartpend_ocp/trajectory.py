@@ -193,7 +193,7 @@ def _check_values(t: np.ndarray, states: np.ndarray, force: np.ndarray) -> None:
         bad = np.argwhere(~np.isfinite(values))
         if bad.size:
             index = ", ".join(str(int(i)) for i in bad[0])
-            value = values[tuple(bad[0])]
+            value = float(values[tuple(bad[0])])
             raise ValueError(f"trajectory: {name}[{index}] is {value!r}, not finite")
     if t.size < 2:
         raise ValueError(f"trajectory: needs at least 2 times, got {t.size}")
@@ -201,8 +201,8 @@ def _check_values(t: np.ndarray, states: np.ndarray, force: np.ndarray) -> None:
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0)) + 1
         raise ValueError(
-            f"trajectory: times must increase strictly, but t[{k}] = {t[k]!r} "
-            f"follows t[{k - 1}] = {t[k - 1]!r}"
+            f"trajectory: times must increase strictly, but t[{k}] = {float(t[k])!r} "
+            f"follows t[{k - 1}] = {float(t[k - 1])!r}"
         )
 
 
