@@ -21,6 +21,7 @@ solver in the cache.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -108,12 +109,15 @@ class SolverCache:
         if not cached:
             self._solvers[key] = build_solver(problem, ipopt, warm=warm, jit=key[-1])
         self._solvers.move_to_end(key)
-        _trim(self._solvers, self.size)
+        for dropped in _trim(self._solvers, self.size):
+            _remove(dropped.log_path)
         return self._solvers[key], cached
 
     def clear(self) -> None:
         """Forget every built solver and problem."""
         self._problems.clear()
+        for entry in self._solvers.values():
+            _remove(entry.log_path)
         self._solvers.clear()
 
 
@@ -183,9 +187,17 @@ def _options_key(options: dict[str, Any]) -> str:
     return json.dumps(options, sort_keys=True, default=str)
 
 
-def _trim(table: OrderedDict, size: int) -> None:
+def _trim(table: OrderedDict, size: int) -> list[Any]:
+    """Drop the least recently used entries beyond ``size``; the dropped values."""
+    dropped = []
     while len(table) > size:
-        table.popitem(last=False)
+        dropped.append(table.popitem(last=False)[1])
+    return dropped
+
+
+def _remove(path: str) -> None:
+    with contextlib.suppress(OSError):
+        os.unlink(path)
 
 
 def _log_path() -> str:
