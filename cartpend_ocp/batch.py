@@ -32,6 +32,7 @@ from cartpend_ocp.rundir import (
     clean_stale,
     commit,
     discard,
+    failure_summary,
     pack,
     read_config,
     read_summary,
@@ -226,11 +227,21 @@ def _collect_finished(running: list, out: Path, report) -> list:
     still = []
     for run, job in running:
         if job.poll():
-            summary = job.settle(run.scenario)
-            report(Outcome(run, commit(job.stage, out / run.name), summary))
+            report(_settle(run, job, out))
         else:
             still.append((run, job))
     return still
+
+
+def _settle(run: Run, job: IsolatedRun, out: Path) -> Outcome:
+    """Commit a finished worker's run; a run that cannot be written fails alone."""
+    try:
+        summary = job.settle(run.scenario)
+        return Outcome(run, commit(job.stage, out / run.name), summary)
+    except OSError as err:  # a full disk, say: drop the partial run, go on with the batch
+        discard(job.stage)
+        message = f"the run could not be written: {err.strerror or err}"
+        return Outcome(run, out / run.name, failure_summary(run.scenario, run.name, message))
 
 
 # --- on a Dask cluster ---------------------------------------------------------------------------

@@ -97,6 +97,11 @@ def _add_solve(commands) -> None:
     )
     sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
     _add_out(sub)
+    sub.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing run directory OUT/<name> (default: refuse, exit 2)",
+    )
     sub.add_argument("--no-plots", action="store_true", help="skip the pictures in plots/")
     _add_json(sub)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -33,10 +34,23 @@ class BadInputError(Exception):
 
 # --- solve and analytic --------------------------------------------------------------------------
 def solve(args: argparse.Namespace) -> int:
-    """``solve FILE [--out DIR] [--no-plots] [--json]``."""
+    """``solve FILE [--out DIR] [--overwrite] [--no-plots] [--json]``.
+
+    An existing run directory is refused (exit 2, nothing touched) unless ``--overwrite``,
+    which replaces it atomically once the new run is complete.
+    """
     scenario = read_scenario(args.file)
     check_out(args.out)
-    path, summary = solve_into(scenario, args.out, plots=not args.no_plots)
+    target = args.out / safe_name(scenario.name)
+    if not args.overwrite:
+        check_free(target)
+    try:
+        path, summary = solve_into(
+            scenario, args.out, plots=not args.no_plots, overwrite=args.overwrite
+        )
+    except OSError as err:
+        print(f"{PROG}: error: cannot write {target}: {_reason(err)}", file=sys.stderr)
+        return NOT_VERIFIED
     if args.json:
         print_json({"run_dir": str(path.resolve()), **summary})
     else:
@@ -44,16 +58,38 @@ def solve(args: argparse.Namespace) -> int:
     return SOLVED if summary.get("status") == "solved" else NOT_VERIFIED
 
 
-def solve_into(scenario: Scenario, out: Path, *, plots: bool = True) -> tuple[Path, dict]:
-    """Produce the run of ``scenario`` in this process and commit it to ``out/<name>``."""
+def solve_into(
+    scenario: Scenario, out: Path, *, plots: bool = True, overwrite: bool = True
+) -> tuple[Path, dict]:
+    """Produce the run of ``scenario`` in this process and commit it to ``out/<name>``.
+
+    Nothing is left behind on failure. Without ``overwrite`` an existing run raises
+    :class:`BadInputError` (it may have appeared while solving).
+    """
     name = safe_name(scenario.name)
     stage = stage_dir(out, name)
     try:
         summary = produce_run(scenario, stage, plots=plots)
-        return commit(stage, out / name), summary
+        return commit(stage, out / name, replace=overwrite), summary
+    except FileExistsError:
+        discard(stage)
+        check_free(out / name)
+        raise
     except BaseException:
         discard(stage)
         raise
+
+
+def check_free(target: Path) -> None:
+    """Refuse to write a run where one exists already."""
+    if target.exists():
+        raise BadInputError(
+            [f"{target}: a run directory exists already (use --overwrite to replace it)"]
+        )
+
+
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err)
 
 
 def analytic(args: argparse.Namespace) -> int:

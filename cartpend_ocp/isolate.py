@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -28,6 +29,8 @@ from cartpend_ocp.rundir import DONE_MARK, LOG, SolveFn, read_summary, write_fai
 
 TASK_FILE = ".task.pkl"
 OUTPUT_FILE = ".worker-output.txt"
+PID_FILE = ".worker.pid"
+"""The worker's process id, in its staging directory while it runs (for operators and tests)."""
 _WORKER = "from cartpend_ocp.isolate import worker_main; worker_main()"
 _CHILD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
 
@@ -81,6 +84,7 @@ class IsolatedRun:
                 start_new_session=True,
                 env={**_CHILD_ENV, **os.environ},
             )
+        (self.stage / PID_FILE).write_text(f"{self.process.pid}\n")
         self.started = time.monotonic()
         return self
 
@@ -107,8 +111,10 @@ class IsolatedRun:
         summary naming why; the worker's own output is appended to ``solve.log``.
         """
         self.process.wait()
+        (self.stage / PID_FILE).unlink(missing_ok=True)
         summary = read_summary(self.stage)
         if not (self.stage / DONE_MARK).exists() or summary is None:
+            _drop_partial(self.stage)
             summary = self._record_failure(scenario)
         _fold_output(self.stage)
         (self.stage / TASK_FILE).unlink(missing_ok=True)
@@ -173,6 +179,17 @@ def _last_line(path: Path) -> str:
     except OSError:
         return ""
     return lines[-1].strip() if lines else ""
+
+
+def _drop_partial(stage: Path) -> None:
+    """Remove what a worker that did not finish wrote: none of it can be trusted."""
+    for path in stage.iterdir():
+        if path.name in (TASK_FILE, OUTPUT_FILE):
+            continue
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
 
 
 def _fold_output(stage: Path) -> None:

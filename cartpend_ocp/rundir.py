@@ -17,6 +17,8 @@ Layout of ``OUT/<name>/``:
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import json
 import math
 import os
@@ -71,20 +73,39 @@ def stage_dir(out: Path, name: str) -> Path:
     return stage
 
 
-def commit(stage: Path, final: Path) -> Path:
-    """Move a finished staging directory to ``final``, replacing an older run there.
+def commit(stage: Path, final: Path, *, replace: bool = True) -> Path:
+    """Move a finished staging directory to ``final``.
 
-    The old run is first renamed aside, so ``final`` never holds a mixture of two runs.
+    With ``replace`` an older run at ``final`` is swapped out in one atomic exchange (Linux
+    ``renameat2``; elsewhere renamed aside first), so ``final`` never holds a mixture of two
+    runs. Without it an existing ``final`` raises :class:`FileExistsError` and nothing moves.
     """
     (stage / DONE_MARK).unlink(missing_ok=True)
-    if final.exists():
-        aside = final.with_name(f".{final.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
-        final.rename(aside)
-        stage.rename(final)
-        shutil.rmtree(aside, ignore_errors=True)
-    else:
-        stage.rename(final)
+    if not final.exists():
+        stage.rename(final)  # refuses a non-empty directory created meanwhile
+        return final
+    if not replace:
+        raise FileExistsError(errno.EEXIST, "a run directory already exists", str(final))
+    if _exchange(stage, final):
+        shutil.rmtree(stage, ignore_errors=True)  # now holds the old run
+        return final
+    aside = final.with_name(f".{final.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+    final.rename(aside)
+    stage.rename(final)
+    shutil.rmtree(aside, ignore_errors=True)
     return final
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two directories atomically (``renameat2(RENAME_EXCHANGE)``); False if unsupported."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    done = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    return done == 0
 
 
 def discard(stage: Path) -> None:

@@ -7,8 +7,11 @@ passes its ``sys.path`` on, so this module is found there too).
 from __future__ import annotations
 
 import copy
+import errno
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -98,3 +101,39 @@ def misbehaving_solve(scenario: Scenario) -> Any:
 def raising_solve(scenario: Scenario) -> Any:
     """Always raises."""
     raise ValueError(f"injected failure in {scenario.name}")
+
+
+def full_disk_solve(scenario: Scenario) -> Any:
+    """The real solver; for a pendulum mass of 0.2 the disk then fills up (ENOSPC).
+
+    From then on every ``Path.write_text`` in this process writes half its text and raises
+    ``OSError(ENOSPC)``, as a full disk does, so the run's files are left half-written.
+    """
+    solution = real_solve(scenario)
+    if scenario.model.pendulum_mass == 0.2:
+        Path.write_text = _half_written
+    return solution
+
+
+def _half_written(self: Path, data: str, *args: Any, **kwargs: Any) -> int:
+    with open(self, "w") as f:
+        f.write(data[: len(data) // 2])
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+
+
+def batch_process(paths: list[Path], out: Path, *args: str, solve: str = "slow_solve"):
+    """``cartpend-ocp batch PATHS --out OUT ARGS`` in a process, solving with ``solve`` of
+    this module (default :func:`slow_solve`, so that the batch can be stopped midway)."""
+    script = (
+        "import sys, cartpend_ocp.batch as b, run_support\n"
+        "real = b.run_batch\n"
+        f"b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.{solve}, **k)\n"
+        "from cartpend_ocp.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    command = [sys.executable, "-c", script, "batch", *map(str, paths), "--out", str(out), *args]
+    here = str(Path(__file__).resolve().parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([here, *sys.path])}
+    return subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True
+    )

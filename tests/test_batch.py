@@ -164,7 +164,9 @@ def test_a_killed_batch_resumes_with_the_missing_runs_only(sweep: Path, tmp_path
     assert f"batch: 6 of 6 runs: 6 solved ({len(done)} already complete)" in resumed.stdout
 
 
-def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(sweep: Path, tmp_path: Path):
+def test_ctrl_c_stops_cleanly_keeps_finished_runs_and_a_restart_completes(
+    sweep: Path, tmp_path: Path
+):
     out = tmp_path / "out"
     batch = _start_batch(sweep, out, "--workers", "2", "--no-plots")
     _wait_for_runs(out, 1)
@@ -176,6 +178,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(sweep: Path, tmp_path: Pat
     assert 1 <= len(done) < 6 and hidden(out) == []
     assert sorted(r["name"] for r in rows(out / "summary.csv")) == sorted(done)
     assert "interrupted: finished runs are kept" in stdout
+    restart = _start_batch(sweep, out, "--workers", "2", "--no-plots", "--no-progress")
+    stdout, stderr = restart.communicate(timeout=120)
+    assert restart.returncode == 0, stderr
+    after = complete_runs(out)
+    assert len(after) == 6 and {k: after[k] for k in done} == done and hidden(out) == []
 
 
 # --- Dask ----------------------------------------------------------------------------------------

@@ -90,6 +90,10 @@ def test_commit_renames_and_replaces_whole_runs(tmp_path: Path):
     assert {p.name for p in final.iterdir()} == {"a.txt"}
     assert (final / "a.txt").read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
+    third = stage_dir(tmp_path, "run")
+    with pytest.raises(FileExistsError):
+        commit(third, final, replace=False)
+    assert (final / "a.txt").read_text() == "new" and third.is_dir()
 
 
 def test_stale_staging_of_dead_processes_is_removed(tmp_path: Path):
