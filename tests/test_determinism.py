@@ -1,0 +1,122 @@
+"""The same scenario gives the same trajectory, and every summary.json tells the truth.
+
+Two tiny scenarios (a transfer, and the obstacle course) are solved by ``cartpend-ocp solve``
+in two separate processes and by ``cartpend-ocp batch`` with one and with two workers; every
+``trajectory.csv`` must agree to 1e-9. Each batch run's summary is then checked against its
+``trajectory.csv`` by an independent re-simulation: each interval integrated from its node
+under the CSV's piecewise-constant force (:func:`cartpend_ocp.simulate.integrate_interval`),
+the rail, the force and the rod's distance to the obstacles checked on the simulated path.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from run_support import course, small, write_yaml
+
+from cartpend_ocp.config import load_scenario
+from cartpend_ocp.obstacles import rod_distance
+from cartpend_ocp.simulate import integrate_interval
+from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.verify import DEFAULT_TOLERANCES as TOL
+
+SUBSTEPS = 8
+"""Simulated points per interval for the dense checks."""
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "cartpend_ocp", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=120)
+
+
+def scenario_files(folder: Path) -> list[Path]:
+    folder.mkdir()
+    transfer = small(name="transfer", ocp={"intervals": 12, "warm_start": "linear"})
+    obstacle = course()
+    obstacle.update(name="course", ocp={"intervals": 16, "degree": 3})
+    return [
+        write_yaml(folder / "transfer.yaml", transfer),
+        write_yaml(folder / "course.yaml", obstacle),
+    ]
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory) -> dict[str, Path]:
+    """Run directories by how they were made: ``solve-1``, ``solve-2``, ``batch-1``, ``batch-2``."""
+    root = tmp_path_factory.mktemp("determinism")
+    files = scenario_files(root / "scenarios")
+    outs = {}
+    for k in (1, 2):
+        outs[f"solve-{k}"] = root / f"solve-{k}"
+        for file in files:
+            result = cli("solve", str(file), "--out", str(outs[f"solve-{k}"]), "--no-plots")
+            assert result.returncode == 0, result.stdout + result.stderr
+        outs[f"batch-{k}"] = root / f"batch-{k}"
+        command = ["batch", str(root / "scenarios"), "--out", str(outs[f"batch-{k}"])]
+        result = cli(*command, "--workers", str(k), "--no-plots", "--no-progress")
+        assert result.returncode == 0, result.stdout + result.stderr
+    return outs
+
+
+@pytest.mark.parametrize("name", ["transfer", "course"])
+def test_same_trajectory_run_to_run_and_for_any_workers(solved, name):
+    reference = np.loadtxt(solved["solve-1"] / name / "trajectory.csv", delimiter=",", skiprows=1)
+    for how in ("solve-2", "batch-1", "batch-2"):
+        other = np.loadtxt(solved[how] / name / "trajectory.csv", delimiter=",", skiprows=1)
+        assert other.shape == reference.shape
+        np.testing.assert_allclose(other, reference, rtol=0, atol=1e-9, err_msg=how)
+
+
+def resimulated(scenario, trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Interval defects (N,) and the simulated states (N * SUBSTEPS + 1, 4) between nodes."""
+    model = scenario.model.to_model()
+    defects, dense = [], []
+    for k in range(trajectory.t.size - 1):
+        state, force = trajectory.states[k], float(trajectory.force[k])
+        step = (trajectory.t[k + 1] - trajectory.t[k]) / SUBSTEPS
+        for _ in range(SUBSTEPS):
+            dense.append(state)
+            state = integrate_interval(model, state, force, step)
+        defects.append(np.max(np.abs(state - trajectory.states[k + 1])))
+    dense.append(trajectory.states[-1])
+    return np.array(defects), np.array(dense)
+
+
+def independent_check(run: Path) -> dict[str, float | bool]:
+    scenario = load_scenario(run / "config.yaml")
+    trajectory = Trajectory.read_csv(run / "trajectory.csv")
+    defects, dense = resimulated(scenario, trajectory)
+    low, high = scenario.limits.rail
+    length = scenario.model.rod_length
+    distances = [rod_distance(o, length, dense) for o in scenario.obstacles.shapes()]
+    figures = {
+        "max_defect": float(defects.max()),
+        "rail_margin": float(np.min(np.minimum(dense[:, 0] - low, high - dense[:, 0]))),
+        "max_abs_force": float(np.abs(trajectory.force).max()),
+        "min_clearance": float(np.min(distances)) if distances else np.inf,
+    }
+    figures["holds"] = (
+        figures["max_defect"] <= TOL.defect
+        and figures["rail_margin"] >= -TOL.rail
+        and figures["max_abs_force"] <= scenario.limits.force + TOL.force
+        and figures["min_clearance"] >= scenario.obstacles.clearance - 2 * TOL.clearance
+    )
+    return figures
+
+
+def test_every_summary_agrees_with_an_independent_resimulation(solved):
+    runs = sorted(p for p in solved["batch-2"].iterdir() if (p / "summary.json").exists())
+    assert [p.name for p in runs] == ["course", "transfer"]
+    for run in runs:
+        summary = json.loads((run / "summary.json").read_text())
+        mine = independent_check(run)
+        assert summary["status"] != "solved" or mine["holds"], (run.name, mine)
+        assert summary["verification"]["max_defect"] == pytest.approx(mine["max_defect"], abs=1e-6)
+        assert summary["max_abs_force"] == pytest.approx(mine["max_abs_force"], abs=1e-9)
+        if summary["min_clearance"] is not None:  # null without obstacles
+            assert summary["min_clearance"] == pytest.approx(mine["min_clearance"], abs=1e-3)
