@@ -19,13 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cartpend_ocp.config import Scenario
-from cartpend_ocp.model import STATE_NAMES
+from cartpend_ocp.model import STATE_NAMES, STATE_UNITS
 from cartpend_ocp.obstacles import rod_distance
 from cartpend_ocp.simulate import integrate_intervals
 from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances
 
-STATE_UNITS = ("m", "rad", "m/s", "rad/s")
 SCALES = {"rail": 1e-3, "obstacle": 1e-3, "dynamics": 0.1, "force": 0.01}
 """What counts as one unit of severity per family (SI units; force: share of the limit)."""
 BOUNDARY_SCALES = (1e-3, 1e-3, 1e-2, 1e-2)
