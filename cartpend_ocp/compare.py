@@ -66,7 +66,9 @@ def compare(scenario: Scenario, optimal: Trajectory, analytic: Trajectory) -> di
 def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str, Any]:
     """The body of ``summary.json`` (CONTRACT §3), JSON-ready: plain floats, ``None`` for nan.
 
-    ``analytic`` is an ``AnalyticSolution``, a :class:`Trajectory`, or ``None``.
+    ``analytic`` is an ``AnalyticSolution``, a :class:`Trajectory`, or ``None``; its block
+    also lists the trajectory's ``phases`` (``raise``, ``carry``, ``lower``: name, start, end
+    [s]), so that pictures of a run directory can mark them.
     """
     check = solution.verification
     body: dict[str, Any] = {
@@ -89,8 +91,15 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
         "ipopt": ipopt_summary(solution.stats),
     }
     trajectory = getattr(analytic, "trajectory", analytic)
-    body["analytic"] = figures(scenario, trajectory) if trajectory is not None else None
+    body["analytic"] = _analytic_figures(scenario, trajectory) if trajectory is not None else None
     return _json_ready(body)
+
+
+def _analytic_figures(scenario: Scenario, trajectory: Trajectory) -> dict[str, Any]:
+    """:func:`figures` of the analytic trajectory plus its ``phases`` (name, start, end [s])."""
+    body = figures(scenario, trajectory)
+    body["phases"] = [{"name": p.name, "start": p.start, "end": p.end} for p in trajectory.phases]
+    return body
 
 
 def mesh_summary(scenario: Scenario, solution: Solution) -> dict[str, Any]:

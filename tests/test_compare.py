@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -66,6 +67,18 @@ def test_summary_is_json_with_contract_fields(wide):
     assert back["analytic"]["objective"] == pytest.approx(
         objective_of(scenario, analytic.trajectory)
     )
+
+
+def test_summary_lists_the_analytic_phases(wide):
+    scenario, solution, analytic = wide
+    back = json.loads(json.dumps(summarise(scenario, solution, analytic), allow_nan=False))
+    phases = back["analytic"]["phases"]
+    assert [p["name"] for p in phases] == ["raise", "carry", "lower"]
+    for stored, phase in zip(phases, analytic.trajectory.phases, strict=True):
+        assert (stored["start"], stored["end"]) == (phase.start, phase.end)
+    assert phases[0]["start"] == analytic.trajectory.t[0]
+    assert phases[-1]["end"] == analytic.trajectory.t[-1]
+    assert all(a["end"] == b["start"] for a, b in itertools.pairwise(phases))
 
 
 def test_summary_of_a_failed_solve_has_nulls(wide):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 
 import numpy as np
 import pytest
@@ -125,9 +126,23 @@ def test_load_run_restores_phases_and_labels(tmp_path):
     run = plots.load_run(synthetic_run(tmp_path / "run"))
     assert run.optimal.label == "optimal" and run.analytic.label == "analytic"
     assert [p.name for p in run.analytic.phases] == ["raise", "carry", "lower"]
+    # summary.json's phases are used (the synthetic ones: thirds of 2.4 s), not recomputed
+    assert [p.end for p in run.analytic.phases] == pytest.approx([0.8, 1.6, 2.4], abs=1e-12)
     assert plots.raise_force_of(run.trajectories) == pytest.approx(
         float(run.analytic.force_at(run.analytic.phases[0].end / 2))
     )
+
+
+def test_load_run_without_stored_phases_recomputes_them(tmp_path):
+    """Run directories from before summary.json listed the phases still get them."""
+    from cartpend_ocp.analytic import analytic_trajectory
+
+    run_dir = synthetic_run(tmp_path / "run")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    del summary["analytic"]["phases"]
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+    run = plots.load_run(run_dir)
+    assert run.analytic.phases == analytic_trajectory(run.scenario).trajectory.phases
 
 
 def _horizontal_levels(ax) -> set[float]:
