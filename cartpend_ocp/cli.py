@@ -165,6 +165,7 @@ def _add_animate(commands) -> None:
     )
     sub.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory")
     sub.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    sub.add_argument("--fps", type=float, default=25.0, help="frames per second (default 25)")
     sub.add_argument("--format", choices=("gif", "mp4"), default="gif", help="(default gif)")
 
 

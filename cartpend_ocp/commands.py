@@ -210,14 +210,15 @@ def plot(args: argparse.Namespace) -> int:
 
 
 def animate(args: argparse.Namespace) -> int:
-    """``animate RUN_DIR [--speed X] [--format gif|mp4]``."""
+    """``animate RUN_DIR [--speed X] [--fps N] [--format gif|mp4]``."""
     from cartpend_ocp.animate import animate_run
 
     check_run_dir(args.run_dir)
-    if not args.speed > 0:
-        raise BadInputError([f"--speed: must be > 0, got {args.speed:g}"])
+    for option, value in (("--speed", args.speed), ("--fps", args.fps)):
+        if not value > 0:
+            raise BadInputError([f"{option}: must be > 0, got {value:g}"])
     try:
-        path = animate_run(args.run_dir, speed=args.speed, fmt=args.format)
+        path = animate_run(args.run_dir, speed=args.speed, fps=args.fps, fmt=args.format)
     except (RuntimeError, FileNotFoundError) as err:
         raise BadInputError([str(err)]) from None
     print(Path(path).resolve())

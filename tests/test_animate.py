@@ -99,6 +99,18 @@ def test_animate_run_writes_a_gif_in_plots(tmp_path):
     assert not list((run_dir / "plots").glob(".*partial*"))
 
 
+def test_command_line_passes_fps_through(tmp_path, capsys):
+    from cartpend_ocp.cli import main
+
+    run_dir = synthetic_run(tmp_path / "run")
+    assert main(["animate", str(run_dir), "--speed", "4", "--fps", "5"]) == 0
+    with Image.open(run_dir / "plots" / "animation.gif") as image:
+        assert image.n_frames == math.ceil(1.6 / 4.0 * 5) + 1
+        assert image.info["duration"] == pytest.approx(1000 / 5, abs=10)
+    assert main(["animate", str(run_dir), "--fps", "0"]) == 2
+    assert "--fps: must be > 0" in capsys.readouterr().err
+
+
 def test_mp4_without_ffmpeg_is_refused_clearly(tmp_path, scenario, motion):
     if animate.ffmpeg_available():
         pytest.skip("ffmpeg is installed here")
