@@ -92,7 +92,11 @@ def _add_solve(commands) -> None:
         commands,
         "solve",
         "Solve one scenario and write its run directory OUT/<name>/.",
-        ["solve configs/obstacle_course.yaml", "solve runs/obstacle-course/config.yaml --json"],
+        [
+            "solve configs/obstacle_course.yaml",
+            "solve runs/obstacle-course/config.yaml --json",
+            "solve configs/hard/infeasible_wall.yaml --feasibility",
+        ],
         commands_.solve,
     )
     sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
@@ -101,6 +105,11 @@ def _add_solve(commands) -> None:
         "--overwrite",
         action="store_true",
         help="replace an existing run directory OUT/<name> (default: refuse, exit 2)",
+    )
+    sub.add_argument(
+        "--feasibility",
+        action="store_true",
+        help="only ask whether the task can be done: both objective weights set to 0",
     )
     sub.add_argument("--no-plots", action="store_true", help="skip the pictures in plots/")
     _add_json(sub)

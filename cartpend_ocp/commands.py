@@ -34,12 +34,17 @@ class BadInputError(Exception):
 
 # --- solve and analytic --------------------------------------------------------------------------
 def solve(args: argparse.Namespace) -> int:
-    """``solve FILE [--out DIR] [--overwrite] [--no-plots] [--json]``.
+    """``solve FILE [--out DIR] [--overwrite] [--feasibility] [--no-plots] [--json]``.
 
     An existing run directory is refused (exit 2, nothing touched) unless ``--overwrite``,
-    which replaces it atomically once the new run is complete.
+    which replaces it atomically once the new run is complete. ``--feasibility`` zeroes the
+    objective weights (recorded in the run's ``config.yaml``): any verified trajectory will do.
     """
     scenario = read_scenario(args.file)
+    if args.feasibility:
+        from cartpend_ocp.optimise import feasibility_scenario
+
+        scenario = feasibility_scenario(scenario)
     check_out(args.out)
     target = args.out / safe_name(scenario.name)
     if not args.overwrite:

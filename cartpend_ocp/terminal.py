@@ -30,11 +30,29 @@ def format_run(summary: dict[str, Any], path: Path) -> str:
         theirs = _number(analytic.get(analytic_key), scale, pattern)
         lines.append(f"  {label:22}{mine:>12}{theirs:>12}")
     lines += ["", "  " + _solve_line(summary)]
+    if summary.get("status") != "solved":
+        lines += _explanation(summary)
     error = (summary.get("run") or {}).get("error")
     if error:
         lines.append(f"  error ({error.get('kind')}): {error.get('message')}")
     lines += ["", "run directory:", f"  {path}"]
     return "\n".join(lines)
+
+
+def _explanation(summary: dict[str, Any], most: int = 6) -> list[str]:
+    """What stayed violated (ranked, worst first) and which attempts were made."""
+    lines = []
+    diagnosis = summary.get("diagnosis") or []
+    if diagnosis:
+        lines += ["", "  what stays violated (worst first):"]
+        lines += [f"    - {item}" for item in diagnosis[:most]]
+        if len(diagnosis) > most:
+            lines.append(f"    ... {len(diagnosis) - most} more in summary.json")
+    attempts = summary.get("attempts") or []
+    if attempts:
+        tried = ", ".join(f"{a.get('name')} ({a.get('status')})" for a in attempts)
+        lines += ["", f"  attempts: {tried}"]
+    return lines
 
 
 def _solve_line(summary: dict[str, Any]) -> str:

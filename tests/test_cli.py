@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from run_support import course as small_course
 from run_support import small, sweep_file, write_yaml
 
@@ -211,3 +212,16 @@ def test_a_batch_on_the_command_line(tmp_path: Path):
     assert [r["status"] for r in body["runs"]] == ["solved", "solved"]
     assert Path(body["summary_csv"]) == (out / "summary.csv").resolve()
     assert "Traceback" not in result.stderr
+
+
+def test_feasibility_mode_records_a_zero_objective_and_explains_a_failure(tmp_path: Path, capsys):
+    path = write_yaml(tmp_path / "small.yaml", small())
+    assert main(["solve", str(path), "--out", str(tmp_path), "--no-plots", "--feasibility"]) == 0
+    resolved = yaml.safe_load((tmp_path / "small" / "config.yaml").read_text())
+    assert resolved["ocp"]["objective"] == {"effort": 0.0, "time": 0.0}
+    assert json.loads((tmp_path / "small" / "summary.json").read_text())["objective"] == 0.0
+    capsys.readouterr()
+    short = write_yaml(tmp_path / "short.yaml", small(name="short", solver={"max_iter": 1}))
+    assert main(["solve", str(short), "--out", str(tmp_path), "--no-plots"]) == 1
+    screen = capsys.readouterr().out
+    assert "what stays violated (worst first):" in screen and "attempts:" in screen
