@@ -15,7 +15,7 @@ ROWS = (
     ("objective", "objective", "objective", 1.0, "{:.4g}"),
     ("peak |F| [N]", "max_abs_force", "max_abs_force", 1.0, "{:.3f}"),
     ("least clearance [mm]", "min_clearance", "min_clearance", 1000.0, "{:.1f}"),
-    ("rail margin [mm]", "rail_margin", "rail_margin", 1000.0, "{:.1f}"),
+    ("rail margin [mm]", "rail_margin", "rail_margin", 1000.0, "{:.3f}"),
 )
 """(label, key in summary.json, key in its ``analytic`` block, scale, format)."""
 
