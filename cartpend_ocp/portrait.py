@@ -35,6 +35,8 @@ DEFAULT_THETA_RANGE = (-0.25 * math.pi, 2.25 * math.pi)
 """Angle window [rad] of a portrait: one turn about the hanging position, and a margin."""
 SEPARATRIX_SAMPLES = 1500
 """Output points of one separatrix branch."""
+PATH_SAMPLES = 2000
+"""Points at which a trajectory's path is drawn (on its interpolant, nodes included)."""
 
 
 @dataclass(frozen=True)
@@ -182,9 +184,9 @@ def _truncate(
 
 # --- the picture ----------------------------------------------------------------------------
 _KIND_STYLE = {
-    "centre": {"marker": "o", "color": "tab:blue", "label": "centre"},
+    "centre": {"marker": "o", "color": "white", "label": "centre"},
     "saddle": {"marker": "X", "color": "tab:red", "label": "saddle"},
-    "degenerate": {"marker": "s", "color": "tab:purple", "label": "degenerate"},
+    "degenerate": {"marker": "s", "color": "0.45", "label": "degenerate"},
 }
 
 
@@ -200,7 +202,8 @@ def plot_portrait(
     """Phase portrait ``(theta, thd)`` of the reduced dynamics under a constant ``force`` [N].
 
     Draws the flow (streamlines), the equilibria marked by type, the saddles' separatrices and
-    the ``(theta, dtheta)`` paths of ``trajectories`` (by their labels). ``dtheta_range``
+    the ``(theta, dtheta)`` paths of ``trajectories`` (by their labels, sampled densely by
+    :func:`phase_path`). ``dtheta_range``
     [rad/s] defaults to 1.4 times the separatrices' reach. Saved as PNG when ``path`` is given.
     """
     rest = equilibria(model, force, (theta_range[0] - 1.0, theta_range[1] + 1.0))
@@ -225,17 +228,23 @@ def plot_portrait(
             label="separatrix" if k == 0 else None,
         )
     for trajectory in trajectories:
-        ax.plot(
-            trajectory.column("theta"),
-            trajectory.column("dtheta"),
-            lw=2.2,
-            label=trajectory.label or "trajectory",
-        )
+        ax.plot(*phase_path(trajectory).T, lw=2.2, label=trajectory.label or "trajectory")
     _draw_equilibria(ax, rest, theta_range)
     _decorate(ax, force, theta_range, dtheta_range)
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
+
+
+def phase_path(trajectory: Trajectory, samples: int = PATH_SAMPLES) -> np.ndarray:
+    """``(theta, dtheta)`` (K, 2) of a trajectory sampled densely with ``state_at``.
+
+    ``samples`` equally spaced times and the nodes: between the nodes the path follows the
+    trajectory's own interpolant (collocation polynomial, exact re-simulation or spline),
+    not straight segments.
+    """
+    times = np.union1d(np.linspace(trajectory.t[0], trajectory.t[-1], samples), trajectory.t)
+    return trajectory.state_at(times)[:, [1, 3]]
 
 
 def _draw_flow(ax, model: CartPendulum, force: float, theta_range, dtheta_range) -> None:

@@ -9,8 +9,9 @@ import pytest
 from matplotlib.figure import Figure
 
 from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.portrait import equilibria, plot_portrait, separatrices
+from cartpend_ocp.portrait import PATH_SAMPLES, equilibria, plot_portrait, separatrices
 from cartpend_ocp.simulate import simulate, state_event
+from cartpend_ocp.trajectory import Trajectory
 
 
 def potential(model: CartPendulum, theta: np.ndarray, force: float) -> np.ndarray:
@@ -82,3 +83,25 @@ def test_plot_portrait_draws_and_saves(model: CartPendulum, tmp_path) -> None:
     assert {"centre", "saddle", "separatrix", "raise under 6 N"} <= labels
     assert "F = 6 N" in ax.get_title()
     assert "[rad]" in ax.get_xlabel() and "[rad/s]" in ax.get_ylabel()
+
+
+def test_trajectories_drawn_on_their_interpolant_not_through_the_nodes(model) -> None:
+    """Five nodes of a circle in (theta, dtheta): the line follows the circle between them."""
+    omega, amplitude = 2 * math.pi, 0.5
+
+    def circle(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        zero = np.zeros_like(t)
+        theta = math.pi + amplitude * np.cos(omega * t)
+        return np.column_stack([zero, theta, zero, -amplitude * omega * np.sin(omega * t)])
+
+    t = np.linspace(0.0, 1.0, 5)
+    loop = Trajectory(t, circle(t), np.zeros(5), label="loop", sampler=circle)
+    fig = plot_portrait(model, 0.0, trajectories=[loop])
+    line = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "loop")
+    drawn = line.get_xydata()
+    assert len(drawn) >= PATH_SAMPLES
+    # every drawn point lies on the circle (a chord between the nodes would cut inside it)
+    radius = np.hypot((drawn[:, 0] - math.pi) / amplitude, drawn[:, 1] / (amplitude * omega))
+    assert np.max(np.abs(radius - 1.0)) < 1e-12
+    assert all(np.any(np.all(np.isclose(drawn, node), axis=1)) for node in circle(t)[:, [1, 3]])
