@@ -22,12 +22,13 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import FancyBboxPatch, Rectangle
 from matplotlib.ticker import FuncFormatter, MultipleLocator
 
 from cartpend_ocp.config import Scenario, load_scenario
-from cartpend_ocp.model import FORCE_LABEL, STATE_LABELS
+from cartpend_ocp.model import FORCE_LABEL, STATE_LABELS, STATE_UNITS
 from cartpend_ocp.obstacles import Box, Circle, Obstacle, rod_distance
 from cartpend_ocp.trajectory import Phase, Trajectory
 
@@ -96,20 +97,28 @@ def plot_time_series(
     Returns
     -------
     The figure: a 3 x 2 grid of x, theta, dx, dtheta, F and the least rod clearance [mm]
-    against time [s], with the rail, force and clearance limits drawn.
+    against time [s], with the rail, force and clearance limits drawn. Each state and force
+    panel is scaled to the first trajectory (see :func:`frame_panel`); without obstacles the
+    clearance panel holds the legend and says so.
     """
     with mpl.rc_context(RC):
         figure = new_figure(12, 9.5)
         axes = figure.subplots(3, 2, sharex=True).ravel()
-        for index, trajectory in enumerate(trajectories):
-            _draw_series(axes, scenario, trajectory, trajectory_style(trajectory, index))
+        panels = axes if scenario.obstacles.items else axes[:5]
+        styles = [trajectory_style(t, k) for k, t in enumerate(trajectories)]
+        for trajectory, style in zip(trajectories, styles, strict=True):
+            _draw_series(axes, scenario, trajectory, style)
+        _frame_series(axes, scenario, trajectories, styles)
         _draw_limits(axes, scenario)
-        for index, trajectory in enumerate(trajectories):
-            _mark_phases(axes, trajectory, trajectory_style(trajectory, index)["color"])
+        for trajectory, style in zip(trajectories, styles, strict=True):
+            _mark_phases(panels, trajectory, style["color"])
         _label_series(axes, scenario)
         figure.suptitle(f"{scenario.name}: states and force against time")
         handles, labels = _unique_legend(axes)
-        figure.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5))
+        if scenario.obstacles.items:
+            figure.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5))
+        else:
+            axes[5].legend(handles, labels, loc="center", frameon=False)
         return save(figure, path)
 
 
@@ -135,6 +144,102 @@ def _draw_series(axes: np.ndarray, scenario: Scenario, trajectory: Trajectory, s
     axes[4].step(trajectory.t, trajectory.force, where="post", **style)
     if scenario.obstacles.items:
         axes[5].plot(t, 1000 * least_clearance(scenario, states), **style)
+
+
+def _series_values(trajectory: Trajectory) -> list[np.ndarray]:
+    """What the x, theta, dx, dtheta and force panels show of a trajectory."""
+    states = trajectory.state_at(dense_times(trajectory))
+    return [*states.T, trajectory.force]
+
+
+def _frame_series(axes: np.ndarray, scenario: Scenario, trajectories, styles) -> None:
+    if not trajectories:
+        return
+    shown = [_series_values(t) for t in trajectories]
+    force = scenario.limits.force
+    for column in (0, 2, 4):  # x, dx, F: where a cart that never stops runs away
+        frame_panel(
+            axes[column],
+            shown[0][column],
+            [(values[column], style) for values, style in zip(shown[1:], styles[1:], strict=True)],
+            unit=STATE_UNITS[column] if column < 4 else "N",
+            always=scenario.limits.rail if column == 0 else (),
+            optional={"force limit": (-force, force)} if column == 4 else {},
+            reach=2.0 if column == 4 else 0.6,
+        )
+
+
+def frame_panel(
+    ax: Axes,
+    reference: np.ndarray,
+    others: Sequence[tuple[np.ndarray, dict[str, Any]]] = (),
+    *,
+    unit: str = "",
+    always: Sequence[float] = (),
+    optional: dict[str, Sequence[float]] | None = None,
+    reach: float = 0.6,
+) -> None:
+    """Scale a panel to the values that matter and say what is left out.
+
+    The y range holds all of ``reference`` (the first trajectory's values) and the levels in
+    ``always``; the ``others`` (values, line style) and the named ``optional`` levels widen it
+    by at most ``reach`` times the reference's span on either side. What lies beyond is
+    named in a note inside the panel, e.g. *analytic up to 3.07 m* or *force limit ±30 N off
+    the scale*, so that a trajectory running away (off the rail) does not squash the other.
+    """
+    low, high = float(np.min(reference)), float(np.max(reference))
+    for level in always:
+        low, high = min(low, level), max(high, level)
+    span = max(high - low, 0.05 * max(abs(low), abs(high)), 1e-6)
+    floor, ceiling = low - reach * span, high + reach * span
+    notes = []
+    for values, style in others:
+        low, high = min(low, max(np.min(values), floor)), max(high, min(np.max(values), ceiling))
+        least, most = float(np.min(values)), float(np.max(values))
+        words = {
+            (True, False): f"down to {least:.3g}",
+            (False, True): f"up to {most:.3g}",
+            (True, True): f"from {least:.3g} to {most:.3g}",
+        }.get((least < floor, most > ceiling))
+        if words:
+            notes.append((f"{style['label']} {words} {unit}", style["color"]))
+    for name, levels in (optional or {}).items():
+        if all(floor <= level <= ceiling for level in levels):
+            low, high = min(low, *levels), max(high, *levels)
+        else:
+            shown = (
+                f"±{max(abs(v) for v in levels):g}"
+                if _symmetric(levels)
+                else " and ".join(f"{v:g}" for v in levels)
+            )
+            notes.append((f"{name} {shown} {unit} off the scale", LIMIT_COLOR))
+    pad = 0.06 * (high - low or 1.0)
+    ax.set_ylim(low - pad, high + pad)
+    _note(ax, notes)
+
+
+def _symmetric(levels: Sequence[float]) -> bool:
+    return len(levels) == 2 and math.isclose(levels[0], -levels[1])
+
+
+def _note(ax: Axes, notes: Sequence[tuple[str, str]]) -> None:
+    """Lines of text, each in its colour, where they hide the least data (a handle-less legend)."""
+    if not notes:
+        return
+    texts, colors = zip(*notes, strict=True)
+    blank = [Line2D([], [], linestyle="none") for _ in notes]
+    legend = ax.legend(
+        blank,
+        texts,
+        loc="best",
+        handlelength=0,
+        handletextpad=0,
+        labelcolor=list(colors),
+        fontsize=9.5,
+        framealpha=0.85,
+        edgecolor="none",
+    )
+    legend.set_zorder(8)
 
 
 def _draw_limits(axes: np.ndarray, scenario: Scenario) -> None:
@@ -218,16 +323,33 @@ def _label_series(axes: np.ndarray, scenario: Scenario) -> None:
         ax.set_ylabel(label)
     axes[4].set_ylabel(FORCE_LABEL)
     axes[5].set_ylabel("least rod clearance [mm]")
+    bottom = axes[4:]
     if not scenario.obstacles.items:
-        axes[5].set_visible(False)
+        axes[5].axis("off")
+        axes[5].text(
+            0.5,
+            0.92,
+            "no obstacles: no clearance to show",
+            ha="center",
+            va="top",
+            transform=axes[5].transAxes,
+            color="0.35",
+            style="italic",
+        )
+        bottom = axes[[3, 4]]
     _pi_ticks(axes[1], np.ptp(axes[1].get_ylim()))
-    for ax in axes[4:]:
+    for ax in bottom:
         ax.set_xlabel("time t [s]")
         ax.xaxis.set_tick_params(labelbottom=True)
 
 
 def _pi_ticks(ax: Axes, span: float) -> None:
-    """Angle ticks at multiples of pi/4 (pi/2, pi for wide ranges), labelled as such."""
+    """Angle ticks at multiples of pi/4 (pi/2, pi for wide ranges), labelled as such.
+
+    A range too narrow for three such ticks keeps matplotlib's decimal ticks [rad].
+    """
+    if span < 0.55 * math.pi:
+        return
     step = (
         math.pi / 4 if span <= 1.6 * math.pi else math.pi / 2 if span <= 3.2 * math.pi else math.pi
     )
@@ -500,7 +622,7 @@ def plot_phase(
     force : the constant force [N] of the portrait's vector field; by default the force of
         the first 'raise' phase found among the trajectories (seed Fig. 2.3), else 0.
     """
-    from cartpend_ocp.portrait import DEFAULT_THETA_RANGE, plot_portrait
+    from cartpend_ocp.portrait import DEFAULT_THETA_RANGE, phase_path, plot_portrait
 
     if force is None:
         force = raise_force_of(trajectories)
@@ -508,7 +630,7 @@ def plot_phase(
     window = portrait_window(trajectories, DEFAULT_THETA_RANGE)
     with mpl.rc_context(RC):
         figure = plot_portrait(model, force, trajectories=tuple(trajectories), theta_range=window)
-        reach = max((np.max(np.abs(t.column("dtheta"))) for t in trajectories), default=0.0)
+        reach = max((np.max(np.abs(phase_path(t)[:, 1])) for t in trajectories), default=0.0)
         if reach > 0.95 * figure.axes[0].get_ylim()[1]:
             wide = (-1.15 * reach, 1.15 * reach)
             figure = plot_portrait(
@@ -532,16 +654,12 @@ def portrait_window(
 
 
 def _restyle_portrait(figure: Figure, trajectories: Sequence[Trajectory], scenario) -> None:
-    """Give the trajectories' lines the styles of the other plots, sampled densely."""
+    """Give the trajectories' lines the styles of the other plots."""
     ax = figure.axes[0]
-    by_label = {t.label: (t, trajectory_style(t, k)) for k, t in enumerate(trajectories)}
+    by_label = {t.label: trajectory_style(t, k) for k, t in enumerate(trajectories)}
     for line in ax.get_lines():
-        if line.get_label() not in by_label:
-            continue
-        trajectory, style = by_label[line.get_label()]
-        states = trajectory.state_at(dense_times(trajectory, 2000))
-        line.set_data(states[:, 1], states[:, 3])
-        line.set(**{**style, "linewidth": 2.4}, zorder=4)
+        if line.get_label() in by_label:
+            line.set(**{**by_label[line.get_label()], "linewidth": 2.4}, zorder=4)
     ax.legend(loc="upper right", framealpha=0.9)
     figure.suptitle(f"{scenario.name}: (θ, θ̇) phase portrait with the trajectories")
     FigureCanvasAgg(figure)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from pictures_support import (
+    ROOT,
     assert_real_image,
     colour_fraction,
     course,
@@ -17,6 +19,7 @@ from pictures_support import (
 )
 
 from cartpend_ocp import plots
+from cartpend_ocp.config import load_scenario
 
 HAS_PORTRAIT = importlib.util.find_spec("cartpend_ocp.portrait") is not None
 needs_portrait = pytest.mark.skipif(not HAS_PORTRAIT, reason="cartpend_ocp.portrait not there")
@@ -63,6 +66,42 @@ def test_time_series_axes_carry_units(scenario, pair):
         if ax.get_visible():
             assert "[" in ax.get_ylabel() and "]" in ax.get_ylabel()
     assert figure.axes[-1].get_xlabel() == "time t [s]"
+
+
+def test_time_series_without_obstacles_says_so_where_the_clearance_would_be(tmp_path, pair):
+    scenario = load_scenario(ROOT / "configs" / "no_obstacles.yaml")
+    path = tmp_path / "ts.png"
+    figure = plots.plot_time_series(scenario, pair, path)
+    assert_real_image(path, size=(1200, 950))
+    slot = figure.axes[5]
+    assert not slot.axison and not figure.legends
+    assert "no obstacles" in " ".join(t.get_text() for t in slot.texts)
+    labels = [t.get_text() for t in slot.get_legend().get_texts()]
+    assert labels[:2] == ["optimal", "analytic"]
+    assert not slot.get_lines()  # no phase boundaries drawn across the empty slot
+    figure.canvas.draw()
+    assert figure.axes[3].get_xlabel() == "time t [s]"
+    assert any(label.get_text() for label in figure.axes[3].get_xticklabels())
+
+
+def test_time_series_scaled_to_the_optimum_when_the_other_runs_away(scenario, pair):
+    optimal, analytic = pair
+    ahead = np.zeros_like(analytic.states)
+    ahead[:, 0] = 3.0 * (analytic.t / analytic.t[-1]) ** 2  # a cart that does not stop
+    runaway = replace(analytic, states=analytic.states + ahead)
+    figure = plots.plot_time_series(scenario, [optimal, runaway])
+    x_axes, force_axes = figure.axes[0], figure.axes[4]
+    low, high = x_axes.get_ylim()
+    rail = scenario.limits.rail
+    assert low < rail[0] and rail[1] < high < runaway.states[:, 0].max()
+    notes = [t.get_text() for t in x_axes.get_legend().get_texts()]
+    assert notes == [f"analytic up to {runaway.states[:, 0].max():.3g} m"]
+    # a force limit far beyond both forces is named instead of shown
+    peak = max(np.abs(optimal.force).max(), np.abs(runaway.force).max())
+    assert scenario.limits.force > 5 * peak
+    assert force_axes.get_ylim()[1] < scenario.limits.force
+    notes = [t.get_text() for t in force_axes.get_legend().get_texts()]
+    assert notes == [f"force limit ±{scenario.limits.force:g} N off the scale"]
 
 
 def test_geometry_png_shows_obstacles_and_both_paths(tmp_path, scenario, pair):
