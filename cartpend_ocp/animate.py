@@ -41,9 +41,7 @@ CART_SIZE = (0.09, 0.045)
 """Drawn width and height of the cart [m]."""
 FORCE_COLOR = "#1a9850"
 ARROW_LENGTH = 0.25
-"""Arrow length [m] drawn for a force at the limit."""
-ARROW_HEIGHT = 0.075
-"""Height [m] above the rail at which the force arrow is drawn."""
+"""Arrow length [m] drawn for the trajectory's peak force (the number is in the corner)."""
 
 
 def frame_count(duration: float, speed: float = 1.0, fps: float = 25) -> int:
@@ -86,10 +84,10 @@ class Scene:
         xlim, ylim = geometry_limits(scenario, [trajectory], margin=0.09)
         aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
         with mpl.rc_context(RC):
-            self.figure = new_figure(9, 9 * aspect * 0.93 + 1.1, dpi=dpi, layout=None)
+            self.figure = new_figure(9, 9 * aspect * 0.93 + 1.5, dpi=dpi, layout=None)
             self.ax: Axes = self.figure.add_subplot()
             self._build(xlim, ylim, others)
-            self.figure.tight_layout(rect=(0, 0.6 / self.figure.get_figheight(), 1, 1))
+            self._fit_above_legend()
         self.decimals = 2
 
     def _build(self, xlim, ylim, others: Sequence[Trajectory]) -> None:
@@ -132,9 +130,6 @@ class Scene:
             zorder=10,
         )
         ax.add_patch(self.arrow)
-        self.force_text = ax.text(
-            0, 0, "", color=FORCE_COLOR, ha="center", va="bottom", fontsize=10, zorder=10
-        )
         self.stamp = ax.text(
             0.01,
             0.97,
@@ -146,8 +141,28 @@ class Scene:
             family="monospace",
             zorder=11,
         )
+        self.force_text = ax.text(
+            0.01,
+            0.97,
+            "",
+            transform=ax.transAxes,
+            ha="left",
+            va="top",
+            fontsize=12,
+            family="monospace",
+            color=FORCE_COLOR,
+            zorder=11,
+        )
+        self.peak_force = max(float(np.max(np.abs(self.trajectory.force))), 1e-9)
         self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=9)
         ax.set_title(f"{self.scenario.name}: {style['label']} trajectory")
+
+    def _fit_above_legend(self) -> None:
+        """Lay the axes out in the space the legend (at the bottom) leaves free."""
+        figure = self.figure
+        figure.canvas.draw()
+        legend = figure.legends[0].get_window_extent().height / figure.dpi
+        figure.tight_layout(rect=(0, (legend + 0.1) / figure.get_figheight(), 1, 1))
 
     def show(self, time: float) -> None:
         """Move the cart, rod, bob, trace, force arrow and time stamp to ``time`` [s]."""
@@ -169,11 +184,14 @@ class Scene:
         )
 
     def _show_force(self, x: float, force: float) -> None:
-        length = ARROW_LENGTH * force / self.scenario.limits.force
-        self.arrow.set_positions((x, ARROW_HEIGHT), (x + length, ARROW_HEIGHT))
-        self.arrow.set_visible(abs(length) > 0.2 * CART_SIZE[0])
-        self.force_text.set_position((x + length / 2, ARROW_HEIGHT + 0.012))
-        self.force_text.set_text(f"F = {force:+.1f} N")
+        """An arrow from the cart's side along the rail, and the force in the corner."""
+        length = ARROW_LENGTH * force / self.peak_force
+        side = x + math.copysign(CART_SIZE[0] / 2, force)
+        self.arrow.set_positions((side, 0.0), (side + length, 0.0))
+        self.arrow.set_visible(abs(length) > 0.1 * CART_SIZE[0])
+        shown = round(force, 1) + 0.0  # no "-0.0"
+        limit = self.scenario.limits.force
+        self.force_text.set_text(f"\nF = {shown:+.1f} N  (limit ±{limit:g} N)")
 
     def render(self, time: float) -> np.ndarray:
         """The frame at ``time`` as an RGBA array (rows from the top), at the figure's dpi."""
