@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from dataclasses import replace
 
@@ -20,9 +19,6 @@ from pictures_support import (
 
 from cartpend_ocp import plots
 from cartpend_ocp.config import load_scenario
-
-HAS_PORTRAIT = importlib.util.find_spec("cartpend_ocp.portrait") is not None
-needs_portrait = pytest.mark.skipif(not HAS_PORTRAIT, reason="cartpend_ocp.portrait not there")
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +137,6 @@ def test_pi_labels():
     ]
 
 
-@needs_portrait
 def test_phase_png(tmp_path, scenario, pair):
     path = tmp_path / "phase.png"
     plots.plot_phase(scenario, pair, path)
@@ -151,7 +146,6 @@ def test_phase_png(tmp_path, scenario, pair):
         assert colour_fraction(pixels, plots.STYLES[label]["color"], tolerance=40) > 5e-4, label
 
 
-@needs_portrait
 def test_plot_run_writes_the_three_pngs(tmp_path):
     run_dir = synthetic_run(tmp_path / "run")
     written = plots.plot_run(run_dir)
