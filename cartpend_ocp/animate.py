@@ -21,10 +21,10 @@ from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import FancyArrowPatch, Rectangle
 
 from cartpend_ocp.config import Scenario
+from cartpend_ocp.dense import dense_times, tabulated
 from cartpend_ocp.plots import (
     RC,
     bob_path,
-    dense_times,
     draw_scene,
     geometry_limits,
     load_run,
@@ -107,7 +107,7 @@ class Scene:
                 label=f"{style['label']} bob path",
             )
         style = trajectory_style(self.trajectory)
-        self._trace_t = dense_times(self.trajectory, 1500)
+        self._trace_t = dense_times(self.trajectory)
         self._trace_bob = bob_path(self.scenario, self.trajectory.state_at(self._trace_t))
         self.trace = ax.plot(
             [], [], color=style["color"], linewidth=1.8, label=f"{style['label']} bob path so far"
@@ -230,6 +230,7 @@ def animate(
     path = Path(path)
     writer = _writer(path.suffix.lower(), fps)
     times = frame_times(trajectory, speed, fps)
+    trajectory = tabulated(trajectory, times)  # every frame's state in one evaluation
     scene = Scene(scenario, trajectory, others, speed=speed, dpi=dpi)
     scene.decimals = _decimals(times)
     path.parent.mkdir(parents=True, exist_ok=True)

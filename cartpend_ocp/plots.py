@@ -28,6 +28,7 @@ from matplotlib.patches import FancyBboxPatch, Rectangle
 from matplotlib.ticker import FuncFormatter, MultipleLocator
 
 from cartpend_ocp.config import Scenario, load_scenario
+from cartpend_ocp.dense import DENSE_SAMPLES, dense_times, with_simulated_sampler
 from cartpend_ocp.model import FORCE_LABEL, STATE_LABELS, STATE_UNITS
 from cartpend_ocp.obstacles import Box, Circle, Obstacle, rod_distance
 from cartpend_ocp.trajectory import Phase, Trajectory
@@ -120,11 +121,6 @@ def plot_time_series(
         else:
             axes[5].legend(handles, labels, loc="center", frameon=False)
         return save(figure, path)
-
-
-def dense_times(trajectory: Trajectory, count: int = 600) -> np.ndarray:
-    """``count`` equally spaced times over the trajectory, its nodes included."""
-    return np.union1d(np.linspace(trajectory.t[0], trajectory.t[-1], count), trajectory.t)
 
 
 def least_clearance(scenario: Scenario, states: np.ndarray) -> np.ndarray:
@@ -585,10 +581,18 @@ def _draw_closest(ax: Axes, scenario, trajectory: Trajectory) -> None:
 
 
 def closest_approach(
-    scenario: Scenario, trajectory: Trajectory, samples: int = 1500
+    scenario: Scenario, trajectory: Trajectory, samples: int = DENSE_SAMPLES
 ) -> tuple[float, np.ndarray, float]:
-    """Time [s], state (4,) and rod-obstacle distance [m] where the rod comes closest."""
+    """Time [s], state (4,) and rod-obstacle distance [m] where the rod comes closest.
+
+    The least clearance on the :func:`~cartpend_ocp.dense.dense_times` for ``samples``,
+    refined on 41 times spanning the sample spacing on either side of it.
+    """
     times = dense_times(trajectory, samples)
+    gaps = least_clearance(scenario, trajectory.state_at(times))
+    k = int(np.argmin(gaps))
+    near = np.linspace(times[max(k - 1, 0)], times[min(k + 1, times.size - 1)], 41)
+    times = np.append(near, times[k])
     states = trajectory.state_at(times)
     gaps = least_clearance(scenario, states)
     k = int(np.argmin(gaps))
@@ -622,7 +626,7 @@ def plot_phase(
     force : the constant force [N] of the portrait's vector field; by default the force of
         the first 'raise' phase found among the trajectories (seed Fig. 2.3), else 0.
     """
-    from cartpend_ocp.portrait import DEFAULT_THETA_RANGE, phase_path, plot_portrait
+    from cartpend_ocp.portrait import DEFAULT_THETA_RANGE, plot_portrait
 
     if force is None:
         force = raise_force_of(trajectories)
@@ -630,16 +634,6 @@ def plot_phase(
     window = portrait_window(trajectories, DEFAULT_THETA_RANGE)
     with mpl.rc_context(RC):
         figure = plot_portrait(model, force, trajectories=tuple(trajectories), theta_range=window)
-        reach = max((np.max(np.abs(phase_path(t)[:, 1])) for t in trajectories), default=0.0)
-        if reach > 0.95 * figure.axes[0].get_ylim()[1]:
-            wide = (-1.15 * reach, 1.15 * reach)
-            figure = plot_portrait(
-                model,
-                force,
-                trajectories=tuple(trajectories),
-                theta_range=window,
-                dtheta_range=wide,
-            )
         _restyle_portrait(figure, trajectories, scenario)
         return save(figure, path)
 
@@ -704,25 +698,6 @@ def load_run(run_dir: str | Path) -> Run:
     return Run(run_dir, scenario, optimal, analytic, summary)
 
 
-def with_simulated_sampler(scenario: Scenario, trajectory: Trajectory) -> Trajectory:
-    """The trajectory sampled between its nodes by integrating the model (CVODES).
-
-    A trajectory read from CSV has lost its interpolant; holding each node's force from the
-    node's state reproduces the motion between the nodes (to the solver's defect), rather
-    than splines through the nodes.
-    """
-    from cartpend_ocp.simulate import integrate_intervals
-
-    model = scenario.model.to_model()
-    t, states, force = trajectory.t, trajectory.states, trajectory.force
-
-    def sample(times: np.ndarray) -> np.ndarray:
-        idx = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 1)
-        return integrate_intervals(model, states[idx], force[idx], times - t[idx])
-
-    return replace(trajectory, sampler=sample)
-
-
 def plot_run(run_dir: str | Path) -> list[Path]:
     """Write ``plots/time_series.png``, ``plots/geometry.png``, ``plots/phase.png``.
 
@@ -749,7 +724,8 @@ def plot_run(run_dir: str | Path) -> list[Path]:
 def _read_trajectory(path: Path, label: str, scenario: Scenario) -> Trajectory | None:
     if not path.exists():
         return None
-    return with_simulated_sampler(scenario, Trajectory.read_csv(path, label=label))
+    trajectory = Trajectory.read_csv(path, label=label)
+    return with_simulated_sampler(scenario.model.to_model(), trajectory)
 
 
 def _with_phases(analytic: Trajectory, scenario: Scenario, summary: dict) -> Trajectory:

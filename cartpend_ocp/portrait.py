@@ -27,6 +27,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MultipleLocator
 
+from cartpend_ocp.dense import DENSE_SAMPLES, dense_times
 from cartpend_ocp.model import CartPendulum
 from cartpend_ocp.simulate import ATOL, RTOL
 from cartpend_ocp.trajectory import Trajectory
@@ -35,7 +36,7 @@ DEFAULT_THETA_RANGE = (-0.25 * math.pi, 2.25 * math.pi)
 """Angle window [rad] of a portrait: one turn about the hanging position, and a margin."""
 SEPARATRIX_SAMPLES = 1500
 """Output points of one separatrix branch."""
-PATH_SAMPLES = 2000
+PATH_SAMPLES = DENSE_SAMPLES
 """Points at which a trajectory's path is drawn (on its interpolant, nodes included)."""
 
 
@@ -203,8 +204,9 @@ def plot_portrait(
 
     Draws the flow (streamlines), the equilibria marked by type, the saddles' separatrices and
     the ``(theta, dtheta)`` paths of ``trajectories`` (by their labels, sampled densely by
-    :func:`phase_path`). ``dtheta_range``
-    [rad/s] defaults to 1.4 times the separatrices' reach. Saved as PNG when ``path`` is given.
+    :func:`phase_path`). ``dtheta_range`` [rad/s] defaults to 1.4 times the separatrices'
+    reach, widened to 1.15 times the trajectories' reach where they come within 5 % of its
+    edge. Saved as PNG when ``path`` is given.
     """
     rest = equilibria(model, force, (theta_range[0] - 1.0, theta_range[1] + 1.0))
     curves = [
@@ -213,9 +215,9 @@ def plot_portrait(
         if point.kind == "saddle"
         for branch in separatrices(model, force, point, theta_range=theta_range)
     ]
+    paths = [phase_path(trajectory) for trajectory in trajectories]
     if dtheta_range is None:
-        reach = max((float(np.max(np.abs(c[:, 1]))) for c in curves), default=10.0)
-        dtheta_range = (-1.4 * reach, 1.4 * reach)
+        dtheta_range = _default_dtheta_range(curves, paths)
     fig = Figure(figsize=(9.0, 5.5), layout="constrained")
     ax = fig.add_subplot()
     _draw_flow(ax, model, force, theta_range, dtheta_range)
@@ -227,8 +229,8 @@ def plot_portrait(
             lw=1.6,
             label="separatrix" if k == 0 else None,
         )
-    for trajectory in trajectories:
-        ax.plot(*phase_path(trajectory).T, lw=2.2, label=trajectory.label or "trajectory")
+    for trajectory, drawn in zip(trajectories, paths, strict=True):
+        ax.plot(*drawn.T, lw=2.2, label=trajectory.label or "trajectory")
     _draw_equilibria(ax, rest, theta_range)
     _decorate(ax, force, theta_range, dtheta_range)
     if path is not None:
@@ -239,12 +241,21 @@ def plot_portrait(
 def phase_path(trajectory: Trajectory, samples: int = PATH_SAMPLES) -> np.ndarray:
     """``(theta, dtheta)`` (K, 2) of a trajectory sampled densely with ``state_at``.
 
-    ``samples`` equally spaced times and the nodes: between the nodes the path follows the
-    trajectory's own interpolant (collocation polynomial, exact re-simulation or spline),
-    not straight segments.
+    At least ``samples`` times, the nodes among them (:func:`~cartpend_ocp.dense.dense_times`):
+    between the nodes the path follows the trajectory's own interpolant (collocation
+    polynomial, exact re-simulation or spline), not straight segments.
     """
-    times = np.union1d(np.linspace(trajectory.t[0], trajectory.t[-1], samples), trajectory.t)
-    return trajectory.state_at(times)[:, [1, 3]]
+    return trajectory.state_at(dense_times(trajectory, samples))[:, [1, 3]]
+
+
+def _default_dtheta_range(
+    curves: Sequence[np.ndarray], paths: Sequence[np.ndarray]
+) -> tuple[float, float]:
+    """1.4 times the separatrices' angular-speed reach, or 1.15 times the paths' beyond it."""
+    reach = max((float(np.max(np.abs(c[:, 1]))) for c in curves), default=10.0)
+    top = max((float(np.max(np.abs(p[:, 1]))) for p in paths), default=0.0)
+    half = 1.15 * top if top > 0.95 * 1.4 * reach else 1.4 * reach
+    return -half, half
 
 
 def _draw_flow(ax, model: CartPendulum, force: float, theta_range, dtheta_range) -> None:
