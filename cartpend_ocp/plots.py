@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib as mpl
+import matplotlib.image
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -75,11 +76,25 @@ def new_figure(
 
 
 def save(figure: Figure, path: str | Path | None) -> Figure:
-    """Write ``figure`` to ``path`` (parents created) unless ``path`` is None."""
-    if path is not None:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``figure`` to ``path`` (parents created) unless ``path`` is None.
+
+    A PNG is rendered once on the Agg canvas and its pixels written as they are (the same
+    pixels and metadata as ``savefig`` gives, without its second pass through every artist,
+    and compressed at zlib level 3 rather than 6: a few percent larger, faster to write).
+    """
+    if path is None:
+        return figure
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() != ".png":
         figure.savefig(path)
+        return figure
+    canvas = figure.canvas
+    if not isinstance(canvas, FigureCanvasAgg):
+        canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    pixels = np.asarray(canvas.buffer_rgba())
+    mpl.image.imsave(path, pixels, dpi=figure.dpi, pil_kwargs={"compress_level": 3})
     return figure
 
 
