@@ -263,7 +263,7 @@ def _draw_flow(ax, model: CartPendulum, force: float, theta_range, dtheta_range)
     dtheta = np.linspace(*dtheta_range, 120)
     th, thd = np.meshgrid(theta, dtheta)
     _, thdd = model.reduced_rhs(th, thd, force)
-    ax.streamplot(th, thd, thd, thdd, density=1.3, color="0.65", linewidth=0.7, arrowsize=0.9)
+    ax.streamplot(th, thd, thd, thdd, density=1.0, color="0.65", linewidth=0.7, arrowsize=0.9)
 
 
 def _draw_equilibria(ax, rest: Sequence[Equilibrium], theta_range) -> None:
