@@ -70,7 +70,7 @@ def describe_violations(found: Mapping[str, float], tolerance: float = 5e-5) -> 
     if found.get("duration", 0.0) > tolerance:
         parts.append(f"duration {found['duration']:.3f} s outside the bounds")
     if found.get("boundary", 0.0) > 1e-4:
-        parts.append(f"boundary error {found['boundary']:.2g}")
+        parts.append(f"start/goal missed by {found['boundary']:.2g} (worst state component, SI)")
     return ", ".join(parts) or "none"
 
 
