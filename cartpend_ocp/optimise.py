@@ -204,8 +204,9 @@ def solve_problem(
     build_seconds = 0.0 if cached else problem.build_seconds + time.perf_counter() - built
     start = iterate.arguments() if iterate else {"x0": _start(problem, scenario, guess)}
     offset = log_size(entry.log_path)
+    parameters = scenario_parameters(scenario)
     begin = time.perf_counter()
-    result = entry.solver(p=scenario_parameters(scenario), **start, **problem.bounds(scenario))
+    result = entry.solver(p=parameters, **start, **problem.bounds(scenario))
     solve_seconds = time.perf_counter() - begin
     stats = _plain(entry.solver.stats())
     variables = problem.split(np.asarray(result["x"]).ravel())
@@ -216,7 +217,7 @@ def solve_problem(
         status=status,
         message=message,
         trajectory=trajectory,
-        objective=float(result["f"]),
+        objective=float(problem.objective(result["x"], parameters)),  # at the returned x
         final_time=variables.T,
         iterations=int(stats.get("iter_count", 0)),
         solve_seconds=solve_seconds,

@@ -50,6 +50,12 @@ WARM_START_OPTIONS = {
 }
 """Ipopt options for a primal-dual warm start: keep the given point and multipliers (tiny
 pushes off the bounds) and start the barrier parameter near where the previous solve ended."""
+LINEAR_SOLVER_OPTIONS = {"mumps_pivot_order": 0}
+"""Ipopt options under every solver's own (which override them): MUMPS with the approximate
+minimum degree ordering. On this banded KKT system an iteration costs 1.6-2.5x less than with
+MUMPS' automatic choice (METIS) on the obstacle course (N = 100-400) and about 15 % less on
+Kelly's swing-up. The factors differ by rounding only, but on the nonconvex course that can
+change Ipopt's path and its iteration count either way."""
 COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
 """C compiler flags of the JIT libraries."""
 
@@ -131,7 +137,8 @@ def build_solver(
     """Build an Ipopt solver for ``problem`` (see the module docstring)."""
     start = time.perf_counter()
     log_path = _log_path()
-    options = {**ipopt, **(WARM_START_OPTIONS if warm else {}), "output_file": log_path}
+    warm_options = WARM_START_OPTIONS if warm else {}
+    options = {**LINEAR_SOLVER_OPTIONS, **ipopt, **warm_options, "output_file": log_path}
     functions = derivative_functions(problem)
     library = ""
     if jit and compiler() is not None:

@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -218,6 +219,11 @@ class CollocationProblem:
         p = ca.MX.sym("p", parameter_count(s))
         rows, _ = self.interval.map(N)(self.local_variables(w), p, self.fractions[None, :])
         self.nlp = {"x": w, "p": p, "f": self._objective(w, p), "g": ca.vec(rows)}
+
+    @cached_property
+    def objective(self) -> ca.Function:
+        """``objective(x, p)``: the NLP's objective at any point of the decision vector."""
+        return ca.Function("objective", [self.nlp["x"], self.nlp["p"]], [self.nlp["f"]])
 
     def _objective(self, w: ca.MX, p: ca.MX) -> ca.MX:
         """``effort T sum_k fraction_k U_k^2 + time T``: the intervals' shares, summed."""

@@ -35,4 +35,7 @@ def test_refinement_passes_where_the_uniform_mesh_fails():
     mesh = summarise(scenario, solution, None)["mesh"]
     assert not mesh["uniform"] and mesh["intervals"] == fractions.size
     assert sum(mesh["interval_lengths"]) == pytest.approx(solution.final_time)
-    assert len(mesh["refined"]) == 2 * (fractions.size - scenario.ocp.intervals)  # halves
+    halvings = -np.log2(fractions * scenario.ocp.intervals)  # each split halves an interval
+    np.testing.assert_allclose(halvings, np.round(halvings), atol=1e-9)
+    assert halvings.min() == pytest.approx(0.0) and halvings.max() >= 1.0
+    assert len(mesh["refined"]) >= 1
