@@ -1,17 +1,25 @@
-"""Batches: many runs, each solved in its own worker process, here or on a Dask cluster.
+"""Batches: many runs, solved in worker processes, here or on a Dask cluster.
 
 :func:`run_batch` skips the runs already complete in the output folder (same resolved
-config), solves the others at most ``workers`` at a time (each in a fresh process, see
+config), solves the others at most ``workers`` at a time in worker processes (see
 :mod:`cartpend_ocp.isolate`), commits every run directory as it finishes, and writes
 ``summary.csv`` over all the batch's runs at the end, also when interrupted. One run's
 exception, crash, kill or timeout fails that run only, and is recorded in its directory.
-With ``scheduler`` the same runs go to a Dask distributed cluster instead.
+
+Here, the runs are grouped by :func:`structure_key` and a worker process solves the runs of
+its group one after another, so its imports and its built solver (the per-process cache of
+:mod:`cartpend_ocp.solvers`) serve them all; a free worker joins the group with the fewest
+workers on it, so a large group is shared by every worker. A worker that crashes, is killed or
+overruns the timeout fails its run alone and is replaced by a fresh one for the rest.
+With ``scheduler`` the same runs go to a Dask distributed cluster instead, one task (and one
+fresh worker process) per run.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import pickle
 import secrets
@@ -19,14 +27,14 @@ import shutil
 import sys
 import tempfile
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.config import Scenario
-from cartpend_ocp.isolate import IsolatedRun, Task, run_isolated
+from cartpend_ocp.isolate import IsolatedRun, Task, Worker, run_isolated
 from cartpend_ocp.rundir import (
     SolveFn,
     clean_stale,
@@ -113,6 +121,7 @@ def run_batch(
     plots: bool = True,
     retry_failed: bool = False,
     scheduler: str | None = None,
+    reuse_workers: bool = True,
     on_start: Callable[[int, int], None] | None = None,
     on_outcome: Callable[[Outcome], None] | None = None,
 ) -> BatchResult:
@@ -129,6 +138,9 @@ def run_batch(
     plots : draw each run's ``plots/``.
     retry_failed : solve again the complete runs that did not end ``solved``.
     scheduler : address of a Dask scheduler (``tcp://host:port``) to run on instead.
+    reuse_workers : let a worker process solve run after run, grouped by
+        :func:`structure_key`, reusing its imports and built solvers; False: a fresh
+        process per run. Either way a run's crash, kill or timeout fails that run only.
     on_start : called once planned, with the number of runs to solve and already complete.
     on_outcome : called with each outcome (the skipped ones first) as it is known.
     """
@@ -143,7 +155,8 @@ def run_batch(
         if on_start is not None:
             on_start(len(todo), len(runs) - len(todo))
         tasks = _Tasks(solve_fn, plots)
-        interrupted = _execute(todo, out, client, workers, tasks, timeout, report)
+        places = workers or default_workers()
+        interrupted = _execute(todo, out, client, places, tasks, timeout, report, reuse_workers)
     finally:
         if client is not None:
             client.close()
@@ -151,13 +164,13 @@ def run_batch(
     return BatchResult(report.outcomes, table, len(runs), interrupted)
 
 
-def _execute(todo, out, client, workers, tasks, timeout, report) -> bool:
+def _execute(todo, out, client, workers, tasks, timeout, report, reuse) -> bool:
     """Solve ``todo``; True when interrupted (Ctrl-C or SIGTERM)."""
     try:
         if client is not None:
             _run_dask(todo, out, client, tasks, timeout, report)
         else:
-            _run_local(todo, out, workers or default_workers(), tasks, timeout, report)
+            _run_local(todo, out, workers, tasks, timeout, report, reuse)
     except KeyboardInterrupt:
         return True
     return False
@@ -201,36 +214,120 @@ class _Tasks:
         return Task.of(run.scenario, solve_fn=self.solve_fn, plots=self.plots, extra=extra)
 
 
-# --- here, one process per run -------------------------------------------------------------------
+# --- here, worker processes reused per structure -------------------------------------------------
+RECYCLE = 200
+"""Runs one worker process produces before it is replaced by a fresh one (bounds whatever a
+long-lived process might accumulate)."""
+
+
+def structure_key(scenario: Scenario) -> tuple:
+    """What two runs must share for one built solver to serve both.
+
+    The NLP's :class:`~cartpend_ocp.transcription.Structure` (mesh, degree, collocation,
+    obstacle kinds), JIT and the solver settings; everything else a run changes is a
+    parameter or a bound of the same NLP.
+    """
+    from cartpend_ocp.transcription import Structure
+
+    solver = json.dumps(scenario.to_dict()["solver"], sort_keys=True, default=str)
+    return (Structure.of(scenario), bool(getattr(scenario.ocp, "jit", False)), solver)
+
+
+class _Plan:
+    """The runs not yet started, grouped by :func:`structure_key`, each group in order."""
+
+    def __init__(self, runs: Sequence[Run]):
+        self.groups: dict[tuple, deque[Run]] = {}
+        for run in runs:
+            self.groups.setdefault(structure_key(run.scenario), deque()).append(run)
+
+    def __bool__(self) -> bool:
+        return bool(self.groups)
+
+    def take(self, key: tuple | None, attended: Counter) -> tuple[tuple, Run]:
+        """The next run for a worker last on group ``key``: that group's while it lasts,
+        else one of the group with the fewest workers on it (the larger on a tie)."""
+        if key not in self.groups:
+            key = min(self.groups, key=lambda k: (attended[k], -len(self.groups[k])))
+        group = self.groups[key]
+        run = group.popleft()
+        if not group:
+            del self.groups[key]
+        return key, run
+
+
+@dataclass
+class _Slot:
+    """One of the ``workers`` places: its worker process, its group, its running job."""
+
+    worker: Worker | None = None
+    key: tuple | None = None
+    job: tuple[Run, IsolatedRun] | None = None
+
+    def begin(self, run: Run, key: tuple, task: Task, out: Path, timeout, reuse: bool) -> None:
+        """Start ``run`` on this slot's worker (a fresh one if it has none or it is spent)."""
+        if self.worker is not None and (not self.worker.alive or self.worker.runs >= RECYCLE):
+            self.worker.close()
+            self.worker = None
+        if reuse and self.worker is None:
+            self.worker = Worker().start()
+        job = IsolatedRun(stage_dir(out, run.name), timeout)
+        self.key, self.job = key, (run, job)  # before starting: an interrupt discards it
+        job.start(task, worker=self.worker)
+
+    def finish(self, out: Path) -> Outcome | None:
+        """The running job's outcome once it ended; a worker that did not survive is dropped."""
+        run, job = self.job
+        if not job.poll():
+            return None
+        outcome = _settle(run, job, out)
+        if self.worker is None or not job.done:  # a worker of this run alone, or dead
+            job.worker.close()
+            self.worker = None  # the next run gets a fresh one
+        self.job = None
+        return outcome
+
+    def stop(self, graceful: bool) -> None:
+        """Close the idle worker (``graceful``), or kill it and drop the running job's stage."""
+        if self.job is not None:
+            self.job[1].kill()
+            discard(self.job[1].stage)
+            self.job = None
+        elif self.worker is not None and graceful:
+            self.worker.close()
+        if self.worker is not None and self.worker.alive:
+            self.worker.kill()
+        self.worker = None
+
+
 def _run_local(
-    todo: list[Run], out: Path, workers: int, tasks: _Tasks, timeout: float | None, report
+    todo: list[Run],
+    out: Path,
+    workers: int,
+    tasks: _Tasks,
+    timeout: float | None,
+    report,
+    reuse: bool = True,
 ) -> None:
-    pending, running = deque(todo), []
+    plan = _Plan(todo)
+    slots = [_Slot() for _ in range(min(workers, len(todo)))]
+    graceful = False
     try:
-        while pending or running:
-            while pending and len(running) < workers:
-                run = pending.popleft()
-                job = IsolatedRun(stage_dir(out, run.name), timeout)
-                running.append((run, job))
-                job.start(tasks(run))
-            running = _collect_finished(running, out, report)
-            if running:
-                time.sleep(0.05)
+        while plan or any(slot.job for slot in slots):
+            for slot in slots:
+                if slot.job is None and plan:
+                    attended = Counter(s.key for s in slots if s.job is not None)
+                    key, run = plan.take(slot.key, attended)
+                    slot.begin(run, key, tasks(run), out, timeout, reuse)
+            for slot in slots:
+                if slot.job is not None and (outcome := slot.finish(out)) is not None:
+                    report(outcome)
+            if any(slot.job for slot in slots):
+                time.sleep(0.02)
+        graceful = True
     finally:
-        for _, job in running:
-            if job.process is not None:
-                job.kill()
-            discard(job.stage)
-
-
-def _collect_finished(running: list, out: Path, report) -> list:
-    still = []
-    for run, job in running:
-        if job.poll():
-            report(_settle(run, job, out))
-        else:
-            still.append((run, job))
-    return still
+        for slot in slots:
+            slot.stop(graceful)
 
 
 def _settle(run: Run, job: IsolatedRun, out: Path) -> Outcome:

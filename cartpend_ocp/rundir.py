@@ -199,8 +199,8 @@ def produce_run(
 def run_block(
     seconds: float, error: dict[str, str] | None, extra: dict[str, Any] | None = None
 ) -> dict[str, Any]:
-    """The ``run`` entry of ``summary.json``: wall time, error, host and any extras."""
-    block = {"seconds": seconds, "error": error, "host": socket.gethostname()}
+    """The ``run`` entry of ``summary.json``: wall time, error, host, process id, any extras."""
+    block = {"seconds": seconds, "error": error, "host": socket.gethostname(), "pid": os.getpid()}
     block.update(extra or {})
     return block
 

@@ -1,4 +1,4 @@
-"""Batches: every run in its own worker, failures kept to their run, resume, Dask."""
+"""Batches: runs in reused workers, failures kept to their run, resume, Dask."""
 
 from __future__ import annotations
 
@@ -11,12 +11,13 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import pytest
 from run_support import misbehaving_solve, raising_solve, real_solve, small, sweep_file, write_yaml
 
-from cartpend_ocp.batch import run_batch
+from cartpend_ocp.batch import _Plan, run_batch, structure_key
 from cartpend_ocp.rundir import read_summary
 from cartpend_ocp.sweep import collect_runs, load_runs
 
@@ -71,6 +72,8 @@ def test_every_run_is_written_and_summarised(local_batch):
         assert float(row["model.pendulum_mass"]) == summary["run"]["sweep"]["model.pendulum_mass"]
         assert (out / row["name"] / "trajectory.csv").exists()
         assert (out / row["name"] / "config.yaml").exists()
+    pids = {o.summary["run"]["pid"] for o in result.outcomes}
+    assert len(pids) == 2  # one structure, shared by both workers
 
 
 def test_a_complete_batch_is_skipped_and_a_changed_run_redone(local_batch, sweep):
@@ -105,6 +108,67 @@ def test_failures_stay_in_their_run_and_are_recorded(tmp_path: Path):
         o.run.name: o.status for o in result.outcomes
     }
     assert hidden(out) == []
+
+
+def chatty_solve(scenario):
+    """The real solver, after saying which run it is on stdout and on stderr."""
+    print(f"stdout of {scenario.name}", flush=True)
+    os.write(2, f"stderr of {scenario.name}\n".encode())
+    return real_solve(scenario)
+
+
+def test_a_worker_goes_on_after_a_raise_and_is_replaced_after_a_crash(tmp_path: Path):
+    masses = [0.1, 0.15, 0.2, 0.25]  # raises, solved, the worker exits, solved
+    path = sweep_file(tmp_path, "order", {"model.pendulum_mass": masses})
+    runs = collect_runs([path])
+    result = run_batch(runs, tmp_path / "out", 1, solve_fn=misbehaving_solve, plots=False)
+    by_mass = {o.run.swept["model.pendulum_mass"]: o for o in result.outcomes}
+    assert [by_mass[m].status for m in masses] == ["failed", "solved", "failed", "solved"]
+    pid = {m: by_mass[m].summary["run"]["pid"] for m in masses}
+    assert pid[0.1] == pid[0.15] != pid[0.25]  # went on after the raise, fresh after the crash
+    assert "exited with code 3" in by_mass[0.2].summary["run"]["error"]["message"]
+    assert "injected failure" not in (by_mass[0.15].path / "solve.log").read_text()
+
+
+def test_each_run_keeps_its_own_output_and_ipopt_log(tmp_path: Path):
+    path = sweep_file(tmp_path, "chat", {"model.pendulum_mass": [0.1, 0.2, 0.3]})
+    result = run_batch(
+        collect_runs([path]), tmp_path / "out", 1, solve_fn=chatty_solve, plots=False
+    )
+    assert result.all_solved and len({o.summary["run"]["pid"] for o in result.outcomes}) == 1
+    for outcome in result.outcomes:
+        log = (outcome.path / "solve.log").read_text()
+        assert log.count("stdout of ") == log.count("stderr of ") == 1
+        assert f"stdout of {outcome.run.name}" in log and f"stderr of {outcome.run.name}" in log
+        assert log.count("EXIT:") == len(outcome.summary["attempts"]) >= 1  # its Ipopt output
+    assert hidden(tmp_path / "out") == []
+
+
+def test_runs_are_grouped_by_structure_and_a_large_group_shared(tmp_path: Path):
+    coarse = sweep_file(tmp_path, "coarse", {"model.pendulum_mass": [0.1, 0.2, 0.3]})
+    fine = write_yaml(
+        tmp_path / "fine.yaml",
+        small(name="fine", ocp={"intervals": 24}, sweep={"model.pendulum_mass": [0.1, 0.2]}),
+    )
+    first, second = load_runs(coarse), load_runs(fine)
+    assert len({structure_key(r.scenario) for r in first}) == 1
+    assert structure_key(first[0].scenario) != structure_key(second[0].scenario)
+    interleaved = [first[0], second[0], first[1], second[1], first[2]]
+    plan, order, key = _Plan(interleaved), [], None
+    while plan:
+        key, run = plan.take(key, Counter())
+        order.append(run)
+    assert order == [first[0], first[1], first[2], second[0], second[1]]
+    plan = _Plan(first)  # two workers, one group: both take from it
+    busy = Counter()
+    for _ in range(2):
+        key, _run = plan.take(None, busy)
+        busy[key] += 1
+    assert busy == Counter({structure_key(first[0].scenario): 2})
+    plan = _Plan(interleaved)  # two groups: a second worker starts on the other one
+    key, _run = plan.take(None, Counter())
+    other, _run = plan.take(None, Counter([key]))
+    assert other != key
 
 
 def _start_batch(sweep: Path, out: Path, *args: str) -> subprocess.Popen:

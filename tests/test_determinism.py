@@ -2,7 +2,9 @@
 
 Two tiny scenarios (a transfer, and the obstacle course) are solved by ``cartpend-ocp solve``
 in two separate processes and by ``cartpend-ocp batch`` with one and with two workers; every
-``trajectory.csv`` must agree to 1e-9. Each batch run's summary is then checked against its
+``trajectory.csv`` must agree to 1e-9. So must sweeps of both solved by a batch whose worker
+processes reuse their built solvers run after run (one worker, two) and by one with a fresh
+process per run. Each batch run's summary is then checked against its
 ``trajectory.csv`` by an independent re-simulation: each interval integrated from its node
 under the CSV's piecewise-constant force (:func:`cartpend_ocp.simulate.integrate_interval`),
 the rail, the force and the rod's distance to the obstacles checked on the simulated path.
@@ -17,11 +19,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from run_support import course, small, write_yaml
 
+from cartpend_ocp.batch import run_batch
 from cartpend_ocp.config import load_scenario
 from cartpend_ocp.obstacles import rod_distance
 from cartpend_ocp.simulate import integrate_interval
+from cartpend_ocp.sweep import collect_runs
 from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.verify import DEFAULT_TOLERANCES as TOL
 
@@ -70,6 +75,45 @@ def test_same_trajectory_run_to_run_and_for_any_workers(solved, name):
         other = np.loadtxt(solved[how] / name / "trajectory.csv", delimiter=",", skiprows=1)
         assert other.shape == reference.shape
         np.testing.assert_allclose(other, reference, rtol=0, atol=1e-9, err_msg=how)
+
+
+@pytest.fixture(scope="module")
+def reused(tmp_path_factory) -> dict[str, Path]:
+    """Sweeps of both scenarios by batches: ``one``/``two`` workers reusing their solvers, and
+    ``fresh`` (a new process per run)."""
+    root = tmp_path_factory.mktemp("reuse")
+    transfer, obstacle = scenario_files(root / "scenarios")
+    sweeps = {
+        transfer: {"model.pendulum_mass": [0.1, 0.2, 0.3]},
+        obstacle: {"model.pendulum_mass": [0.2, 0.21]},
+    }
+    for file, sweep in sweeps.items():
+        data = yaml.safe_load(file.read_text())
+        write_yaml(file, {**data, "sweep": sweep})
+    runs = collect_runs([root / "scenarios"])
+    outs = {}
+    for how, workers, reuse in (("one", 1, True), ("two", 2, True), ("fresh", 2, False)):
+        outs[how] = root / how
+        result = run_batch(runs, outs[how], workers, plots=False, reuse_workers=reuse)
+        assert result.all_solved, [(o.run.name, o.status) for o in result.outcomes]
+    return outs
+
+
+def test_a_reused_solver_gives_the_same_trajectory_as_a_fresh_one(reused):
+    runs = sorted(p.name for p in reused["fresh"].iterdir() if (p / "summary.json").exists())
+    assert len(runs) == 5
+    pids = {
+        json.loads((reused["one"] / r / "summary.json").read_text())["run"]["pid"] for r in runs
+    }
+    assert len(pids) == 1  # one worker process solved them all, in two groups
+    for name in runs:
+        fresh = np.loadtxt(reused["fresh"] / name / "trajectory.csv", delimiter=",", skiprows=1)
+        for how in ("one", "two"):
+            other = np.loadtxt(reused[how] / name / "trajectory.csv", delimiter=",", skiprows=1)
+            assert other.shape == fresh.shape
+            np.testing.assert_allclose(other, fresh, rtol=0, atol=1e-9, err_msg=f"{how} {name}")
+    later = [json.loads((reused["one"] / r / "summary.json").read_text()) for r in runs]
+    assert sum(s["build_seconds"] == 0.0 for s in later) >= 2  # built solvers were reused
 
 
 def resimulated(scenario, trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
