@@ -295,8 +295,8 @@ class _Slot:
             self.job = None
         elif self.worker is not None and graceful:
             self.worker.close()
-        if self.worker is not None and self.worker.alive:
-            self.worker.kill()
+        if self.worker is not None:
+            self.worker.kill()  # gone already after a graceful close: only its pipes closed
         self.worker = None
 
 
