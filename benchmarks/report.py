@@ -25,8 +25,9 @@ NOTES = """How it is measured:
   collocation point, no expansion), run in this process; it is slower here than the Opti row
   of FINDINGS.md, so the speed-up over the best peer there (SX `nlpsol`, 0.47 s) is smaller.
 - Build and solve against N run in a fresh process per N, so peak memory is that run's own.
-- Throughput uses persistent worker processes; `cartpend-ocp batch` still starts one process
-  per run (crash isolation), where a solver cannot be reused across runs.
+- Throughput uses persistent worker processes (multiprocessing); `cartpend-ocp batch`'s own
+  throughput, with its worker processes reused per structure or one per run, is measured
+  separately through `run_batch`.
 """
 
 
@@ -50,6 +51,8 @@ def markdown(r: dict[str, Any]) -> str:
         warm_table(r["warm_starts"]),
         "## Batch throughput\n",
         throughput_table(r["throughput"]),
+        "## cartpend-ocp batch throughput\n",
+        batch_table(r.get("batch", [])),
         "## Time to accuracy (Kelly, verified interval defect < 1e-6)\n",
         accuracy_table(r["accuracy"]),
     ]
@@ -200,6 +203,36 @@ def throughput_table(rows: list[dict[str, Any]]) -> str:
     note = (
         "Each run: guess, solve and the independent verification (CVODES per interval), "
         "in persistent worker processes (multiprocessing, spawn), timed after start-up.\n"
+    )
+    return _table(header, body) + "\n" + note
+
+
+def batch_table(rows: list[dict[str, Any]]) -> str:
+    """``run_batch`` runs per second by workers and worker reuse, and the speed-up."""
+    rate = {(x["workers"], x["reuse"]): x["runs_per_second"] for x in rows}
+    body = [
+        [
+            row["case"],
+            row["intervals"],
+            row["runs"],
+            row["workers"],
+            "yes (grouped by structure)" if row["reuse"] else "no (a process per run)",
+            row["processes"],
+            f"{row['seconds']:.1f}",
+            f"{row['runs_per_second']:.2f}",
+            f"{rate[row['workers'], True] / rate[row['workers'], False]:.2f}x",
+            f"{1000 * row['run_seconds']:.0f}",
+            f"{row['nlp_seconds']:.2f}",
+            f"{row['solved']}/{row['runs']}",
+        ]
+        for row in rows
+    ]
+    header = ["case", "N", "runs", "workers", "worker reuse", "processes", "wall s", "runs/s"]
+    header += ["reuse speed-up", "run ms (median)", "build + solve s (sum)", "solved"]
+    note = (
+        "The real `run_batch` of `cartpend-ocp batch` (no plots): every run writes its run "
+        "directory (analytic trajectory, solve with the default continuation, verification, "
+        "comparison, files); `seconds` includes starting the worker processes.\n"
     )
     return _table(header, body) + "\n" + note
 

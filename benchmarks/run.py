@@ -3,8 +3,10 @@
 Measures in one run on one machine: build and solve time against N for Kelly's swing-up and the
 default obstacle course, the plain Opti/MX baseline and the speed-up over it, the JIT path,
 warm starts (analytic, straight line, neighbouring solution, mesh continuation), the
-throughput of a one-structure sweep with 1 and 2 workers with and without solver reuse, and
-the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
+throughput of a one-structure sweep with 1 and 2 workers with and without solver reuse,
+``cartpend-ocp batch``'s own throughput (run_batch, worker processes reused per structure or
+one per run), and the least solve time reaching a verified interval defect below 1e-6 per
+collocation degree.
 Writes ``results.json`` and ``results.md`` (default: beside this file).
 """
 
@@ -30,6 +32,7 @@ PLANS = {
         "warm_cases": ["kelly", "course"],
         "sweep_runs": 100,
         "sweep_intervals": 50,
+        "batch_runs": 50,
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
     },
@@ -41,6 +44,7 @@ PLANS = {
         "warm_cases": ["kelly", "course"],
         "sweep_runs": 24,
         "sweep_intervals": 40,
+        "batch_runs": 4,
         "degrees": [2, 3, 4],
         "accuracy_meshes": [20, 40, 80, 160],
     },
@@ -82,6 +86,11 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         ],
         "throughput": lambda: [
             suites.throughput("kelly", plan["sweep_runs"], plan["sweep_intervals"], w, reuse)
+            for reuse in (True, False)
+            for w in (1, 2)
+        ],
+        "batch": lambda: [
+            suites.batch_throughput("kelly", plan["batch_runs"], plan["sweep_intervals"], w, reuse)
             for reuse in (True, False)
             for w in (1, 2)
         ],

@@ -167,6 +167,38 @@ def _sweep_run(item) -> dict[str, Any]:
     return {"status": solution.status, "iterations": solution.iterations, "nlp_seconds": nlp}
 
 
+def batch_throughput(
+    case: str, runs: int, intervals: int, workers: int, reuse: bool
+) -> dict[str, Any]:
+    """Runs per second of ``cartpend-ocp batch``'s own :func:`run_batch` on a one-structure
+    sweep (no plots): worker processes reused per structure, or a fresh process per run."""
+    import tempfile
+    from pathlib import Path
+
+    from cartpend_ocp.batch import run_batch
+
+    scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
+    named = [s.model_copy(update={"name": f"{case}-{i:03d}"}) for i, s in enumerate(scenarios)]
+    with tempfile.TemporaryDirectory() as out:
+        begin = time.perf_counter()
+        result = run_batch(named, Path(out), workers, plots=False, reuse_workers=reuse)
+        wall = time.perf_counter() - begin
+    summaries = [o.summary for o in result.outcomes]
+    return {
+        "case": case,
+        "intervals": intervals,
+        "runs": runs,
+        "workers": workers,
+        "reuse": reuse,
+        "seconds": wall,
+        "runs_per_second": runs / wall,
+        "solved": result.count("solved"),
+        "processes": len({s["run"]["pid"] for s in summaries}),
+        "run_seconds": float(np.median([s["run"]["seconds"] for s in summaries])),
+        "nlp_seconds": float(sum(s["build_seconds"] + s["solve_seconds"] for s in summaries)),
+    }
+
+
 # --- time to accuracy -----------------------------------------------------------------------
 def accuracy(degrees: list[int], meshes: list[int], target: float = 1e-6) -> list[dict]:
     """Per degree: the least solve time whose verified interval defect is below ``target``."""
