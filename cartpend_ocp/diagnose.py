@@ -23,7 +23,7 @@ from cartpend_ocp.model import STATE_NAMES, STATE_UNITS
 from cartpend_ocp.obstacles import rod_distance
 from cartpend_ocp.simulate import integrate_intervals
 from cartpend_ocp.trajectory import Trajectory
-from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances
+from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances, dense_times
 
 SCALES = {"rail": 1e-3, "obstacle": 1e-3, "dynamics": 0.1, "force": 0.01}
 """What counts as one unit of severity per family (SI units; force: share of the limit)."""
@@ -69,7 +69,8 @@ def violations(
     scenario: Scenario, trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERANCES
 ) -> list[Violation]:
     """Every violated family of ``trajectory`` under ``scenario`` (unordered)."""
-    times, dense = dense_samples(trajectory, tolerances.samples)
+    times = dense_times(trajectory, tolerances)
+    dense = trajectory.state_at(times)
     found = [*_dynamics(scenario, trajectory, tolerances)]
     found += [*_rail(scenario, times, dense, tolerances)]
     found += [*_force(scenario, trajectory, tolerances)]
@@ -96,14 +97,6 @@ def hints(scenario: Scenario, trajectory: Trajectory) -> list[str]:
     if at_max:
         return [f"the duration is at its maximum {duration.max:g} s"]
     return []
-
-
-def dense_samples(trajectory: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """Times (K,) [s] and states (K, 4): ``samples`` per interval and the last node."""
-    t = trajectory.t
-    u = np.arange(samples) / samples
-    times = np.append((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).ravel(), t[-1])
-    return times, trajectory.state_at(times)
 
 
 def _dynamics(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):

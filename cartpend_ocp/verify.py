@@ -11,12 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.model import CartPendulum
 from cartpend_ocp.obstacles import rod_distance
+from cartpend_ocp.simulate import integrate_intervals
 from cartpend_ocp.trajectory import Trajectory
 
 
@@ -31,7 +31,10 @@ class Tolerances:
     clearance : how far below the clearance the dense rod distance may fall [m].
     force : excess over the force limit [N].
     boundary : error at fixed start and goal components (SI units).
-    samples : dense samples per interval.
+    samples : dense samples per interval, fewer where that would space them closer than
+        ``spacing``.
+    spacing : the finest spacing [s] worth sampling (a trajectory with nodes every 2 ms,
+        like the analytic one, is not sampled 40 times finer than an optimal one).
     """
 
     defect: float = 1e-4
@@ -40,6 +43,7 @@ class Tolerances:
     force: float = 1e-6
     boundary: float = 1e-6
     samples: int = 20
+    spacing: float = 5e-4
 
 
 DEFAULT_TOLERANCES = Tolerances()
@@ -86,7 +90,7 @@ def verify(
     """Re-simulate ``trajectory`` interval by interval and check every limit densely."""
     model = scenario.model.to_model()
     defects = interval_defects(model, trajectory)
-    dense = dense_states(trajectory, tolerances.samples)
+    dense = trajectory.state_at(dense_times(trajectory, tolerances))
     clearance = least_clearance(scenario, dense)
     rail = scenario.limits.rail
     margin = float(np.min(np.minimum(dense[:, 0] - rail[0], rail[1] - dense[:, 0])))
@@ -109,19 +113,25 @@ def interval_defects(model: CartPendulum, trajectory: Trajectory) -> np.ndarray:
     s0, F = trajectory.states[:-1], trajectory.force[:-1]
     h = np.diff(trajectory.t)
     try:
-        ends = _integrate_intervals(model, s0, F, h)
+        ends = integrate_intervals(model, s0, F, h)
     except RuntimeError:  # the integrator gave up (stiff or diverging): unverifiable
         return np.full(h.size, np.inf)
     defects = np.max(np.abs(ends - trajectory.states[1:]), axis=1)
     return np.where(np.isfinite(defects), defects, np.inf)
 
 
-def dense_states(trajectory: Trajectory, samples: int) -> np.ndarray:
-    """States (K, 4) at ``samples`` evenly spaced points per interval and the last node."""
+def dense_times(trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERANCES) -> np.ndarray:
+    """Times (K,) [s] of the dense check: evenly spaced in each interval, and the last node.
+
+    Each interval gets ``tolerances.samples`` points, or fewer (at least 2) where they would
+    lie closer than ``tolerances.spacing``.
+    """
     t = trajectory.t
-    u = np.arange(samples) / samples
-    times = (t[:-1, None] + np.diff(t)[:, None] * u[None, :]).ravel()
-    return trajectory.state_at(np.append(times, t[-1]))
+    h = np.diff(t)
+    counts = np.clip(np.ceil(h / tolerances.spacing), 2, tolerances.samples).astype(int)
+    start = np.repeat(t[:-1], counts)
+    offset = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.append(start + np.repeat(h / counts, counts) * offset, t[-1])
 
 
 def least_clearance(scenario: Scenario, states: np.ndarray) -> float:
@@ -163,26 +173,3 @@ def _problems(scenario: Scenario, fig: dict[str, float], tol: Tolerances):
         yield (
             f"duration {duration:.4g} s outside [{task.duration.min:g}, {task.duration.max:g}] s"
         )
-
-
-def _integrate_intervals(
-    model: CartPendulum, s0: np.ndarray, F: np.ndarray, h: np.ndarray
-) -> np.ndarray:
-    """End states (N, 4) of each interval integrated by CVODES at rtol 1e-10."""
-    try:
-        from cartpend_ocp.simulate import integrate_intervals
-    except ImportError:  # until the foundation's simulate module is in place
-        return _local_cvodes(model).map(F.size)(s0.T, F[None, :], h[None, :]).full().T
-    return integrate_intervals(model, s0, F, h)
-
-
-def _local_cvodes(model: CartPendulum) -> ca.Function:
-    """CVODES on the unit interval with the duration as a parameter, mapped over intervals."""
-    s = ca.SX.sym("s", 4)
-    force, duration = ca.SX.sym("F"), ca.SX.sym("h")
-    dae = {"x": s, "p": ca.vertcat(force, duration), "ode": duration * model.rhs(s, force)}
-    opts = {"abstol": 1e-12, "reltol": 1e-10, "max_num_steps": 100000}
-    integrator = ca.integrator("interval", "cvodes", dae, 0.0, 1.0, opts)
-    s0, F, h = ca.MX.sym("s0", 4), ca.MX.sym("F"), ca.MX.sym("h")
-    end = integrator(x0=s0, p=ca.vertcat(F, h))["xf"]
-    return ca.Function("ends", [s0, F, h], [end])
