@@ -21,6 +21,7 @@ solver in the cache.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import hashlib
 import json
@@ -128,7 +129,9 @@ class SolverCache:
 
 
 DEFAULT_CACHE = SolverCache()
-"""The cache of this process (each batch worker has its own)."""
+"""The cache of this process (each batch worker has its own); cleared at exit, which removes
+its solvers' Ipopt log files."""
+atexit.register(DEFAULT_CACHE.clear)
 
 
 def build_solver(

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -102,3 +105,18 @@ def test_jit_matches_the_virtual_machine(kelly, tmp_path, monkeypatch):
     assert compiled.solved and compiled.iterations == plain.iterations
     assert compiled.objective == pytest.approx(plain.objective, rel=1e-10)
     np.testing.assert_allclose(compiled.trajectory.states, plain.trajectory.states, atol=1e-9)
+
+
+def test_a_process_leaves_no_ipopt_log_behind(tmp_path):
+    """Each built solver writes Ipopt's output to a temporary file; the process removes them."""
+    script = (
+        "from cartpend_ocp.config import load_scenario\n"
+        "from cartpend_ocp.optimise import solve_scenario\n"
+        f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"
+        "s = s.model_copy(update={'ocp': s.ocp.model_copy(update={'intervals': 20})})\n"
+        "solution = solve_scenario(s, guess='linear', continuation=False)\n"
+        "assert 'EXIT' in solution.log\n"
+    )
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    subprocess.run([sys.executable, "-c", script], check=True, env=env, timeout=120)
+    assert not list(tmp_path.glob("ipopt-*.txt"))
