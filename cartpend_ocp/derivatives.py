@@ -41,7 +41,13 @@ class Scatter:
     target: np.ndarray
 
     @classmethod
-    def of(cls, shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, keep=None) -> Scatter:
+    def of(
+        cls,
+        shape: tuple[int, int],
+        rows: np.ndarray,
+        cols: np.ndarray,
+        keep: np.ndarray | None = None,
+    ) -> Scatter:
         """The pattern of the local entries ``(rows[i], cols[i])`` with ``keep[i]``."""
         source = np.arange(rows.size) if keep is None else np.flatnonzero(keep)
         keys = cols[source].astype(np.int64) * shape[0] + rows[source]

@@ -449,8 +449,13 @@ def geometry_limits(
     return (min(xs) - reach, max(xs) + reach), (-reach, reach)
 
 
-def draw_scene(ax: Axes, scenario: Scenario, xlim, ylim) -> None:
-    """Rail, obstacles (filled) and their clearance zones (dashed outlines) on ``ax``."""
+def draw_scene(
+    ax: Axes, scenario: Scenario, xlim: tuple[float, float], ylim: tuple[float, float]
+) -> None:
+    """Rail, obstacles (filled) and their clearance zones (dashed outlines) on ``ax``.
+
+    ``xlim`` and ``ylim`` are the axis limits [m], e.g. from :func:`geometry_limits`.
+    """
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")
