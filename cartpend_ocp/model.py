@@ -69,17 +69,6 @@ class Friction:
             dtheta / self.smoothing
         )
 
-    @property
-    def is_zero(self) -> bool:
-        """True when every coefficient is the number 0 (not a symbol)."""
-        coeffs = (
-            self.cart_viscous,
-            self.cart_coulomb,
-            self.pendulum_viscous,
-            self.pendulum_coulomb,
-        )
-        return all(isinstance(c, int | float) and c == 0 for c in coeffs)
-
 
 @dataclass(frozen=True)
 class CartPendulum:
