@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.simulate import ATOL, RTOL, integrate_intervals
+from cartpend_ocp.simulate import cvodes_options, integrate_intervals
 from cartpend_ocp.trajectory import StateSampler, Trajectory
 
 DENSE_SAMPLES = 2000
@@ -136,5 +136,4 @@ def _grid_integrator(model: CartPendulum, parts: int) -> ca.Function:
     s, p = ca.SX.sym("s", 4), ca.SX.sym("p", 2)
     dae = {"x": s, "p": p, "ode": p[1] * model.rhs(s, p[0])}
     grid = list(np.arange(1, parts) / parts)
-    opts = {"abstol": ATOL, "reltol": RTOL, "max_num_steps": 100000}
-    return ca.integrator("dense_interval", "cvodes", dae, 0.0, grid, opts)
+    return ca.integrator("dense_interval", "cvodes", dae, 0.0, grid, cvodes_options())

@@ -29,7 +29,7 @@ from matplotlib.ticker import FuncFormatter, MultipleLocator
 
 from cartpend_ocp.dense import DENSE_SAMPLES, dense_times
 from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.simulate import ATOL, RTOL
+from cartpend_ocp.simulate import cvodes_options
 from cartpend_ocp.trajectory import Trajectory
 
 DEFAULT_THETA_RANGE = (-0.25 * math.pi, 2.25 * math.pi)
@@ -74,8 +74,8 @@ def _branch_integrator(model: CartPendulum, samples: int) -> ca.Function:
     z, p = ca.SX.sym("z", 2), ca.SX.sym("p", 2)
     ode = p[1] * ca.vertcat(*model.reduced_rhs(z[0], z[1], p[0]))
     grid = list(np.linspace(0.0, 1.0, samples + 1)[1:])
-    opts = {"abstol": ATOL, "reltol": RTOL, "max_num_steps": 100000}
-    return ca.integrator("branch", "cvodes", {"x": z, "p": p, "ode": ode}, 0.0, grid, opts)
+    dae = {"x": z, "p": p, "ode": ode}
+    return ca.integrator("branch", "cvodes", dae, 0.0, grid, cvodes_options())
 
 
 def reduced_jacobian(model: CartPendulum, force: float, theta: float) -> np.ndarray:

@@ -45,7 +45,7 @@ def interval_integrator(model: CartPendulum) -> ca.Function:
     """CVODES integrator ``(x0[4], p=[F, h]) -> xf[4]`` over one interval, cached per model."""
     s, p = ca.SX.sym("s", 4), ca.SX.sym("p", 2)
     dae = {"x": s, "p": p, "ode": p[1] * model.rhs(s, p[0])}
-    return ca.integrator("interval", "cvodes", dae, 0.0, 1.0, _cvodes_options())
+    return ca.integrator("interval", "cvodes", dae, 0.0, 1.0, cvodes_options())
 
 
 def integrate_interval(model: CartPendulum, s0: np.ndarray, force: float, h: float) -> np.ndarray:
@@ -65,7 +65,8 @@ def integrate_intervals(
     return np.asarray(result["xf"]).T
 
 
-def _cvodes_options() -> dict:
+def cvodes_options() -> dict[str, float]:
+    """Options of every CVODES integration (here, in dense and portrait): tolerances, step cap."""
     return {"abstol": ATOL, "reltol": RTOL, "max_num_steps": 100000}
 
 
@@ -177,7 +178,7 @@ def _callable_stepper(model: CartPendulum, force: Callable) -> Stepper:
     except Exception:
         return _callback_stepper(model, force)
     dae = {"t": tau, "x": s, "p": p, "ode": p[1] * model.rhs(s, law)}
-    integrator = ca.integrator("law", "cvodes", dae, 0.0, 1.0, _cvodes_options())
+    integrator = ca.integrator("law", "cvodes", dae, 0.0, 1.0, cvodes_options())
     return lambda t, s0, h: np.asarray(integrator(x0=s0, p=[t, h])["xf"]).ravel()
 
 
@@ -207,7 +208,7 @@ def _callback_stepper(model: CartPendulum, force: Callable) -> Stepper:
     s, p, tau = ca.MX.sym("s", 4), ca.MX.sym("p", 2), ca.MX.sym("tau")
     ode = p[1] * model.rhs(s, callback(p[0] + p[1] * tau, s))
     integrator = ca.integrator(
-        "law", "cvodes", {"t": tau, "x": s, "p": p, "ode": ode}, 0.0, 1.0, _cvodes_options()
+        "law", "cvodes", {"t": tau, "x": s, "p": p, "ode": ode}, 0.0, 1.0, cvodes_options()
     )
 
     def step(t: float, s0: np.ndarray, h: float) -> np.ndarray:
