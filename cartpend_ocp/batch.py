@@ -230,7 +230,7 @@ def structure_key(scenario: Scenario) -> tuple:
     from cartpend_ocp.transcription import Structure
 
     solver = json.dumps(scenario.to_dict()["solver"], sort_keys=True, default=str)
-    return (Structure.of(scenario), bool(getattr(scenario.ocp, "jit", False)), solver)
+    return (Structure.of(scenario), scenario.ocp.jit, solver)
 
 
 class _Plan:

@@ -199,7 +199,7 @@ def solve_problem(
     primal and dual values, with Ipopt's warm-start options, and ``guess`` is not used.
     """
     built = time.perf_counter()
-    jit = bool(getattr(scenario.ocp, "jit", False))
+    jit = scenario.ocp.jit
     entry, cached = cache.solver(problem, _options(scenario), warm=iterate is not None, jit=jit)
     build_seconds = 0.0 if cached else problem.build_seconds + time.perf_counter() - built
     start = iterate.arguments() if iterate else {"x0": _start(problem, scenario, guess)}
