@@ -31,6 +31,7 @@ from cartpend_ocp.config import Scenario
 from cartpend_ocp.diagnose import diagnose, violations
 from cartpend_ocp.guess import GUESS_NAMES, make_guess
 from cartpend_ocp.optimise import (
+    CONVERGED,
     DEFAULT_WALL_TIME,
     Attempt,
     Solution,
@@ -277,7 +278,7 @@ def _scaled_span(span: tuple[float, float], scale: float) -> tuple[float, float]
 
 def _converged(solution: Solution) -> bool:
     status = str(solution.stats.get("return_status", ""))
-    return status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    return status in CONVERGED
 
 
 def _failure(run: Run) -> Solution:

@@ -32,6 +32,7 @@ from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances, Verification, ve
 DEFAULT_WALL_TIME = 120.0
 """Ipopt's ``max_wall_time`` [s] per attempt unless ``solver.ipopt`` sets it."""
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+"""Ipopt return statuses that count as converged (before the verification)."""
 STATUS_OF = {
     "Infeasible_Problem_Detected": "infeasible",
     "Maximum_Iterations_Exceeded": "max_iter",
