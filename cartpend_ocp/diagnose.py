@@ -23,7 +23,7 @@ from cartpend_ocp.model import STATE_NAMES, STATE_UNITS
 from cartpend_ocp.obstacles import rod_distance
 from cartpend_ocp.simulate import integrate_intervals
 from cartpend_ocp.trajectory import Trajectory
-from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances, dense_times
+from cartpend_ocp.verify import DEFAULT_TOLERANCES, Tolerances, check_times
 
 SCALES = {"rail": 1e-3, "obstacle": 1e-3, "dynamics": 0.1, "force": 0.01}
 """What counts as one unit of severity per family (SI units; force: share of the limit)."""
@@ -69,7 +69,7 @@ def violations(
     scenario: Scenario, trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERANCES
 ) -> list[Violation]:
     """Every violated family of ``trajectory`` under ``scenario`` (unordered)."""
-    times = dense_times(trajectory, tolerances)
+    times = check_times(trajectory, tolerances)
     dense = trajectory.state_at(times)
     found = [*_dynamics(scenario, trajectory, tolerances)]
     found += [*_rail(scenario, times, dense, tolerances)]

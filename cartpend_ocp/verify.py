@@ -90,7 +90,7 @@ def verify(
     """Re-simulate ``trajectory`` interval by interval and check every limit densely."""
     model = scenario.model.to_model()
     defects = interval_defects(model, trajectory)
-    dense = trajectory.state_at(dense_times(trajectory, tolerances))
+    dense = trajectory.state_at(check_times(trajectory, tolerances))
     clearance = least_clearance(scenario, dense)
     rail = scenario.limits.rail
     margin = float(np.min(np.minimum(dense[:, 0] - rail[0], rail[1] - dense[:, 0])))
@@ -120,7 +120,7 @@ def interval_defects(model: CartPendulum, trajectory: Trajectory) -> np.ndarray:
     return np.where(np.isfinite(defects), defects, np.inf)
 
 
-def dense_times(trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERANCES) -> np.ndarray:
+def check_times(trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERANCES) -> np.ndarray:
     """Times (K,) [s] of the dense check: evenly spaced in each interval, and the last node.
 
     Each interval gets ``tolerances.samples`` points, or fewer (at least 2) where they would

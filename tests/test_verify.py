@@ -60,12 +60,12 @@ def test_dense_check_sees_rail_and_obstacle_between_nodes():
     assert len(check.problems) >= 3
 
 
-def test_dense_times_are_even_per_interval_and_never_needlessly_fine():
-    from cartpend_ocp.verify import Tolerances, dense_times
+def test_check_times_are_even_per_interval_and_never_needlessly_fine():
+    from cartpend_ocp.verify import Tolerances, check_times
 
     t = np.array([0.0, 0.1, 0.1005, 0.2005])
     trajectory = Trajectory(t, np.zeros((4, 4)), np.zeros(4))
-    times = dense_times(trajectory, Tolerances(samples=10, spacing=1e-3))
+    times = check_times(trajectory, Tolerances(samples=10, spacing=1e-3))
     np.testing.assert_allclose(times[:10], np.linspace(0.0, 0.1, 10, endpoint=False))
     np.testing.assert_allclose(times[10:12], [0.1, 0.10025])  # a 0.5 ms interval: 2 points
     assert times.size == 10 + 2 + 10 + 1 and times[-1] == t[-1]
