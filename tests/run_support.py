@@ -137,3 +137,19 @@ def batch_process(paths: list[Path], out: Path, *args: str, solve: str = "slow_s
     return subprocess.Popen(
         command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True
     )
+
+
+CONTRACT_KEYS = {
+    "name",
+    "status",
+    "objective",
+    "final_time",
+    "iterations",
+    "solve_seconds",
+    "max_abs_force",
+    "min_clearance",
+    "rail_margin",
+    "verification",
+    "analytic",
+}
+"""The fields of summary.json that CONTRACT.md §3 requires."""

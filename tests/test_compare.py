@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+from run_support import CONTRACT_KEYS
 
 from cartpend_ocp.analytic import analytic_trajectory
 from cartpend_ocp.compare import compare, objective_of, summarise
@@ -49,20 +50,7 @@ def test_summary_is_json_with_contract_fields(wide):
     body = summarise(scenario, solution, analytic)
     text = json.dumps(body, allow_nan=False)
     back = json.loads(text)
-    for key in (
-        "name",
-        "status",
-        "objective",
-        "final_time",
-        "iterations",
-        "solve_seconds",
-        "max_abs_force",
-        "min_clearance",
-        "rail_margin",
-        "verification",
-        "analytic",
-    ):
-        assert key in back
+    assert set(back) >= CONTRACT_KEYS
     assert back["verification"]["max_defect"] == solution.verification.max_defect
     assert back["analytic"]["objective"] == pytest.approx(
         objective_of(scenario, analytic.trajectory)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from run_support import raising_solve, real_solve, small
+from run_support import CONTRACT_KEYS, raising_solve, real_solve, small
 
 from cartpend_ocp.config import parse_scenario
 from cartpend_ocp.rundir import (
@@ -23,20 +23,6 @@ from cartpend_ocp.rundir import (
     unpack,
     write_json,
 )
-
-CONTRACT_KEYS = {
-    "name",
-    "status",
-    "objective",
-    "final_time",
-    "iterations",
-    "solve_seconds",
-    "max_abs_force",
-    "min_clearance",
-    "rail_margin",
-    "verification",
-    "analytic",
-}
 
 
 @pytest.fixture(scope="module")
