@@ -1,24 +1,33 @@
 """Animation of a trajectory: cart, rod and bob over the rail among the obstacles.
 
-GIFs are written with matplotlib's :class:`~matplotlib.animation.PillowWriter` (no external
-program needed); MP4 only where ffmpeg is installed. Frames are spaced evenly over the
-trajectory, ``ceil(duration / speed * fps) + 1`` of them, so the first shows the start, the last
-the final state, and playback at ``fps`` runs at ``speed`` times real time (to within a frame).
+GIFs are written by Pillow (no external program needed), MP4 with matplotlib's
+:class:`~matplotlib.animation.FFMpegWriter` only where ffmpeg is installed. Frames are spaced
+evenly over the trajectory, ``ceil(duration / speed * fps) + 1`` of them, so the first shows the
+start, the last the final state, and playback at ``fps`` runs at ``speed`` times real time (to
+within a frame).
+
+A GIF's frames are blitted: the static figure (rail, obstacles, paths, legend, axes) is drawn
+once, and each frame restores that background and draws over it only the artists from the first
+moving one on, in the axes' own drawing order, so every frame has the pixels of a full redraw.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from operator import attrgetter
 from pathlib import Path
 
 import matplotlib as mpl
 import numpy as np
-from matplotlib.animation import FFMpegWriter, PillowWriter, writers
+from matplotlib.animation import FFMpegWriter, writers
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import FancyArrowPatch, Rectangle
+from PIL import Image
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.dense import dense_times, tabulated
@@ -200,6 +209,38 @@ class Scene:
         canvas.draw()
         return np.asarray(canvas.buffer_rgba()).copy()
 
+    def frames(self, times: Sequence[float]) -> Iterator[np.ndarray]:
+        """The frames at ``times`` [s], blitted onto a background drawn once.
+
+        Yields (H, W, 4) RGBA arrays, the same pixels :meth:`render` gives. Each is a view of
+        the canvas, valid until the next one is asked for: copy it to keep it.
+        """
+        canvas = self.figure.canvas
+        overlay = self._overlay()
+        with _animated(overlay):
+            canvas.draw()  # everything but the overlay
+        background = canvas.copy_from_bbox(self.figure.bbox)
+        for time in times:
+            self.show(float(time))
+            canvas.restore_region(background)
+            for artist in overlay:
+                self.ax.draw_artist(artist)
+            yield np.asarray(canvas.buffer_rgba())
+
+    def _overlay(self) -> list[Artist]:
+        """The axes' artists from the first moving one on, in the order the axes draws them.
+
+        Static artists drawn above a moving one (the goal marker above the trace, the spines,
+        the title) are drawn again over it in every frame, as a full redraw would. The figure's
+        legend, below the axes, stays in the background.
+        """
+        moving = (self.trace, self.cart, self.rod, self.bob, self.arrow)
+        moving += (self.stamp, self.force_text)
+        children = [a for a in self.ax.get_children() if a is not self.ax.patch]
+        ordered = sorted(children, key=attrgetter("zorder"))  # stable, as in Axes.draw
+        first = min(ordered.index(artist) for artist in moving)
+        return ordered[first:]
+
 
 def animate(
     scenario: Scenario,
@@ -228,17 +269,17 @@ def animate(
     The path written; it holds :func:`frame_count` frames.
     """
     path = Path(path)
-    writer = _writer(path.suffix.lower(), fps)
+    _check_format(path.suffix.lower())
     times = frame_times(trajectory, speed, fps)
     trajectory = tabulated(trajectory, times)  # every frame's state in one evaluation
     scene = Scene(scenario, trajectory, others, speed=speed, dpi=dpi)
     scene.decimals = _decimals(times)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    with writer.saving(scene.figure, str(partial), dpi):
-        for time in times:
-            scene.show(float(time))
-            writer.grab_frame()
+    if path.suffix.lower() == ".gif":
+        _write_gif(scene, times, partial, fps)
+    else:
+        _write_mp4(scene, times, partial, fps)
     os.replace(partial, path)
     return path
 
@@ -264,14 +305,94 @@ def ffmpeg_available() -> bool:
     return writers.is_available("ffmpeg")
 
 
-def _writer(suffix: str, fps: float):
-    if suffix == ".gif":
-        return PillowWriter(fps=fps)
-    if suffix == ".mp4":
-        if not ffmpeg_available():
-            raise RuntimeError("mp4 needs ffmpeg, which is not installed; use --format gif")
-        return FFMpegWriter(fps=fps)
-    raise ValueError(f"unknown animation format '{suffix}': use .gif or .mp4")
+def _check_format(suffix: str) -> None:
+    if suffix == ".mp4" and not ffmpeg_available():
+        raise RuntimeError("mp4 needs ffmpeg, which is not installed; use --format gif")
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"unknown animation format '{suffix}': use .gif or .mp4")
+
+
+def _write_gif(scene: Scene, times: np.ndarray, path: Path, fps: float) -> None:
+    """The blitted frames as a looping GIF, each shown ``1 / fps`` s (whole milliseconds).
+
+    All frames share one palette (:class:`_Palette`), made from the first, middle and last.
+    """
+    samples = [np.array(frame) for frame in scene.frames(times[[0, times.size // 2, -1]])]
+    palette = _Palette(samples)
+    images = [palette.image(pixels) for pixels in scene.frames(times)]
+    images[0].save(
+        path,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=int(1000 / fps),
+        loop=0,
+    )
+
+
+class _Palette:
+    """One 256-colour palette for every frame, and each pixel's nearest colour in it.
+
+    The palette is Pillow's median cut of sample frames (what Pillow would make of a single
+    frame). Pixels are mapped through a table over all 2**24 colours (32 MB), filled in as
+    colours turn up (a few thousand in a whole animation): a frame costs a lookup, not a
+    quantization, and the static background keeps its palette indices from frame to frame, so
+    each GIF frame stores only the part that moved.
+
+    Parameters
+    ----------
+    samples : (H, W, 4) RGBA frames (their alpha is ignored).
+    """
+
+    UNKNOWN = 256
+
+    def __init__(self, samples: Sequence[np.ndarray]):
+        mosaic = Image.fromarray(np.vstack([sample[..., :3] for sample in samples]))
+        self.flat = mosaic.convert("P", palette=Image.Palette.ADAPTIVE).getpalette()
+        self.colours = np.array(self.flat, dtype=np.int64).reshape(-1, 3)
+        self._table = np.full(1 << 24, self.UNKNOWN, dtype=np.uint16)
+
+    def image(self, rgba: np.ndarray) -> Image.Image:
+        """The (H, W, 4) RGBA frame as a palette image."""
+        keys = rgba.view("<u4")[..., 0] & 0xFFFFFF  # r + g << 8 + b << 16
+        index = self._table[keys]
+        unknown = index == self.UNKNOWN
+        if unknown.any():
+            self._learn(np.unique(keys[unknown]))
+            index = self._table[keys]
+        height, width = index.shape
+        image = Image.frombytes("P", (width, height), index.astype(np.uint8).tobytes())
+        image.putpalette(self.flat)
+        return image
+
+    def _learn(self, keys: np.ndarray) -> None:
+        """Enter the nearest palette colour (least squared RGB distance) of each new colour."""
+        rgb = np.column_stack([keys & 0xFF, (keys >> 8) & 0xFF, keys >> 16]).astype(np.int64)
+        colours = self.colours
+        distance = (colours**2).sum(axis=1) - 2 * rgb @ colours.T  # less |rgb|^2, per row
+        self._table[keys] = distance.argmin(axis=1)
+
+
+def _write_mp4(scene: Scene, times: np.ndarray, path: Path, fps: float) -> None:
+    """Every frame drawn in full and piped to ffmpeg by matplotlib."""
+    writer = FFMpegWriter(fps=fps)
+    with writer.saving(scene.figure, str(path), scene.figure.dpi):
+        for time in times:
+            scene.show(float(time))
+            writer.grab_frame()
+
+
+@contextmanager
+def _animated(artists: Sequence[Artist]) -> Iterator[None]:
+    """Leave ``artists`` out of ``canvas.draw()`` inside the block."""
+    before = [artist.get_animated() for artist in artists]
+    for artist in artists:
+        artist.set_animated(True)
+    try:
+        yield
+    finally:
+        for artist, animated in zip(artists, before, strict=True):
+            artist.set_animated(animated)
 
 
 def _decimals(times: np.ndarray) -> int:

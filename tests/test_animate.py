@@ -82,6 +82,38 @@ def test_bob_drawn_where_the_trajectory_puts_it(gif, scenario, motion, which):
     assert np.linalg.norm(drawn - expected) < 0.5 * pixel < 0.002
 
 
+def test_bob_drawn_where_the_trajectory_puts_it_mid_flight(gif, scenario, motion):
+    times = animate.frame_times(motion, 1.0, FPS)
+    middle = times.size // 2
+    scene = animate.Scene(scenario, motion)
+    scene.render(float(times[middle]))
+    drawn = _bob_centre(image_array(gif, middle), scene)
+    expected = np.array(scenario.model.to_model().bob_position(motion.state_at(times[middle])[0]))
+    assert np.linalg.norm(expected - _bob_centre(image_array(gif, 0), scene)) > 0.05  # it moved
+    assert np.linalg.norm(drawn - expected) < 0.5 * _metres_per_pixel(scene)
+
+
+def test_blitted_frames_are_full_redraws(scenario, motion):
+    """Background once plus the moving artists gives the pixels of drawing everything."""
+    times = motion.t[[0, 30, 55, -1]]
+    blitted = [frame.copy() for frame in animate.Scene(scenario, motion).frames(times)]
+    scene = animate.Scene(scenario, motion)
+    for time, frame in zip(times, blitted, strict=True):
+        full = scene.render(float(time)).astype(int)
+        assert np.abs(frame.astype(int) - full).max() <= 1
+
+
+def test_gif_frames_keep_the_rendered_colours(gif, scenario, motion):
+    """One shared palette: the middle frame as close to its full render as frame 0 is."""
+    times = animate.frame_times(motion, 1.0, FPS)
+    scene = animate.Scene(scenario, motion)
+    for frame in (0, times.size // 2):
+        rendered = scene.render(float(times[frame]))[..., :3].astype(int)
+        error = np.abs(image_array(gif, frame).astype(int) - rendered)
+        assert error.mean() < 0.5
+        assert np.mean(error.max(axis=2) > 24) < 1e-3
+
+
 def test_rendered_frame_matches_the_gif_frame(gif, scenario, motion):
     scene = animate.Scene(scenario, motion)
     rendered = scene.render(float(motion.t[0]))[..., :3].astype(int)
