@@ -36,6 +36,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return INTERRUPTED
+    except BrokenPipeError:  # the reader went away (``... | head``): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE
     except Exception as err:  # a bug: one line for the user, the traceback on request
         if os.environ.get("CARTPEND_OCP_DEBUG"):
             traceback.print_exc()
@@ -44,6 +48,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return NOT_VERIFIED
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+BROKEN_PIPE = 128 + signal.SIGPIPE
+"""Exit code when stdout's reader closed early, as a shell reports a process ended by SIGPIPE."""
 
 
 def _interrupt(signum: int, frame: Any) -> None:

@@ -77,6 +77,10 @@ def _number(value: Any, scale: float, pattern: str) -> str:
         return str(value)
 
 
+def _yes_no(value: Any) -> str:
+    return "-" if value is None else ("yes" if value else "NO")
+
+
 def format_analytic(body: dict[str, Any], csv: Path | None) -> str:
     """The analytic trajectory's target angle, forces, phases and figures."""
     lines = [
@@ -91,6 +95,8 @@ def format_analytic(body: dict[str, Any], csv: Path | None) -> str:
     clearance = body.get("min_clearance")
     shown = "no obstacles" if clearance is None else f"{clearance * 1000:.1f} mm"
     lines.append(f"  clearance      {shown}")
+    lines.append(f"  on the rail    {_yes_no(body.get('within_rail'))}")
+    lines.append(f"  within |F| max {_yes_no(body.get('within_force_limit'))}")
     if csv is not None:
         lines += ["trajectory:", f"  {csv.resolve()}"]
     return "\n".join(lines)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -225,3 +226,22 @@ def test_feasibility_mode_records_a_zero_objective_and_explains_a_failure(tmp_pa
     assert main(["solve", str(short), "--out", str(tmp_path), "--no-plots"]) == 1
     screen = capsys.readouterr().out
     assert "what stays violated (worst first):" in screen and "attempts:" in screen
+
+
+def test_analytic_says_plainly_that_it_leaves_the_rail(capsys):
+    assert main(["analytic", str(CONFIGS / "obstacle_course.yaml")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.split() == ["on", "the", "rail", "NO"] for line in lines)
+    assert any(line.split() == ["within", "|F|", "max", "yes"] for line in lines)
+
+
+def test_a_reader_that_stops_early_is_not_an_error():
+    """``cartpend-ocp analytic FILE --json | head -0``: quiet exit 141, no internal error."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # every write to stdout now fails with EPIPE
+    command = [sys.executable, "-m", "cartpend_ocp", "analytic"]
+    command += [str(CONFIGS / "obstacle_course.yaml"), "--json"]
+    result = subprocess.run(command, stdout=write_end, stderr=subprocess.PIPE, text=True)
+    os.close(write_end)
+    assert result.returncode == 141, result.stderr
+    assert "error" not in result.stderr
