@@ -139,29 +139,8 @@ class Scene:
             zorder=10,
         )
         ax.add_patch(self.arrow)
-        self.stamp = ax.text(
-            0.01,
-            0.97,
-            "",
-            transform=ax.transAxes,
-            ha="left",
-            va="top",
-            fontsize=12,
-            family="monospace",
-            zorder=11,
-        )
-        self.force_text = ax.text(
-            0.01,
-            0.97,
-            "",
-            transform=ax.transAxes,
-            ha="left",
-            va="top",
-            fontsize=12,
-            family="monospace",
-            color=FORCE_COLOR,
-            zorder=11,
-        )
+        self.stamp = _corner_text(ax)
+        self.force_text = _corner_text(ax, color=FORCE_COLOR)
         self.peak_force = max(float(np.max(np.abs(self.trajectory.force))), 1e-9)
         self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=9)
         ax.set_title(f"{self.scenario.name}: {style['label']} trajectory")
@@ -404,3 +383,19 @@ def _decimals(times: np.ndarray) -> int:
         return 2
     step = float(times[1] - times[0])
     return max(2, math.ceil(-math.log10(step) - 1e-12))
+
+
+def _corner_text(ax, **style):
+    """An empty text in the axes' upper left corner, monospaced, above the moving parts."""
+    return ax.text(
+        0.01,
+        0.97,
+        "",
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        fontsize=12,
+        family="monospace",
+        zorder=11,
+        **style,
+    )
