@@ -84,6 +84,13 @@ def slow_solve(scenario: Scenario) -> Any:
     return real_solve(scenario)
 
 
+def slower_solve(scenario: Scenario) -> Any:
+    """:func:`slow_solve` with a longer pause: a wide window in which to interrupt a batch
+    whose worker processes, reused from run to run, are otherwise quick."""
+    time.sleep(4.0)
+    return real_solve(scenario)
+
+
 def misbehaving_solve(scenario: Scenario) -> Any:
     """Fails by the pendulum mass: 0.1 raises, 0.2 exits, 0.3 is SIGKILLed, 0.4 hangs."""
     mass = scenario.model.pendulum_mass

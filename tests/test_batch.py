@@ -171,12 +171,12 @@ def test_runs_are_grouped_by_structure_and_a_large_group_shared(tmp_path: Path):
     assert other != key
 
 
-def _start_batch(sweep: Path, out: Path, *args: str) -> subprocess.Popen:
+def _start_batch(sweep: Path, out: Path, *args: str, solve: str = "slow_solve") -> subprocess.Popen:
     """``cartpend-ocp batch`` in a process, its solver slowed so it can be stopped midway."""
     script = (
         "import sys, cartpend_ocp.batch as b, run_support\n"
         "real = b.run_batch\n"
-        "b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.slow_solve, **k)\n"
+        f"b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.{solve}, **k)\n"
         "from cartpend_ocp.cli import main\n"
         "sys.exit(main(sys.argv[1:]))\n"
     )
@@ -232,7 +232,7 @@ def test_ctrl_c_stops_cleanly_keeps_finished_runs_and_a_restart_completes(
     sweep: Path, tmp_path: Path
 ):
     out = tmp_path / "out"
-    batch = _start_batch(sweep, out, "--workers", "2", "--no-plots")
+    batch = _start_batch(sweep, out, "--workers", "2", "--no-plots", solve="slower_solve")
     _wait_for_runs(out, 1)
     batch.send_signal(signal.SIGINT)
     stdout, stderr = batch.communicate(timeout=30)
