@@ -15,13 +15,20 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from run_support import misbehaving_solve, raising_solve, real_solve, small, sweep_file, write_yaml
+from run_support import (
+    batch_process,
+    misbehaving_solve,
+    raising_solve,
+    real_solve,
+    small,
+    sweep_file,
+    write_yaml,
+)
 
 from cartpend_ocp.batch import _Plan, run_batch, structure_key
 from cartpend_ocp.rundir import read_summary
 from cartpend_ocp.sweep import collect_runs, load_runs
 
-TESTS = Path(__file__).resolve().parent
 TIMING = {"seconds", "solve_seconds"}
 
 
@@ -171,22 +178,6 @@ def test_runs_are_grouped_by_structure_and_a_large_group_shared(tmp_path: Path):
     assert other != key
 
 
-def _start_batch(sweep: Path, out: Path, *args: str, solve: str = "slow_solve") -> subprocess.Popen:
-    """``cartpend-ocp batch`` in a process, its solver slowed so it can be stopped midway."""
-    script = (
-        "import sys, cartpend_ocp.batch as b, run_support\n"
-        "real = b.run_batch\n"
-        f"b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.{solve}, **k)\n"
-        "from cartpend_ocp.cli import main\n"
-        "sys.exit(main(sys.argv[1:]))\n"
-    )
-    command = [sys.executable, "-c", script, "batch", str(sweep), "--out", str(out), *args]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), *sys.path])}
-    return subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True
-    )
-
-
 def _wait_for_runs(out: Path, count: int, limit: float = 60.0) -> None:
     began = time.monotonic()
     while not (out.exists() and len(complete_runs(out)) >= count):
@@ -196,7 +187,7 @@ def _wait_for_runs(out: Path, count: int, limit: float = 60.0) -> None:
 
 def test_a_killed_batch_resumes_with_the_missing_runs_only(sweep: Path, tmp_path: Path):
     out = tmp_path / "out"
-    batch = _start_batch(sweep, out, "--workers", "2", "--no-plots", "--no-progress")
+    batch = batch_process([sweep], out, "--workers", "2", "--no-plots", "--no-progress")
     _wait_for_runs(out, 2)
     batch.kill()
     batch.communicate()
@@ -232,7 +223,7 @@ def test_ctrl_c_stops_cleanly_keeps_finished_runs_and_a_restart_completes(
     sweep: Path, tmp_path: Path
 ):
     out = tmp_path / "out"
-    batch = _start_batch(sweep, out, "--workers", "2", "--no-plots", solve="slower_solve")
+    batch = batch_process([sweep], out, "--workers", "2", "--no-plots", solve="slower_solve")
     _wait_for_runs(out, 1)
     batch.send_signal(signal.SIGINT)
     stdout, stderr = batch.communicate(timeout=30)
@@ -242,7 +233,7 @@ def test_ctrl_c_stops_cleanly_keeps_finished_runs_and_a_restart_completes(
     assert 1 <= len(done) < 6 and hidden(out) == []
     assert sorted(r["name"] for r in rows(out / "summary.csv")) == sorted(done)
     assert "interrupted: finished runs are kept" in stdout
-    restart = _start_batch(sweep, out, "--workers", "2", "--no-plots", "--no-progress")
+    restart = batch_process([sweep], out, "--workers", "2", "--no-plots", "--no-progress")
     stdout, stderr = restart.communicate(timeout=120)
     assert restart.returncode == 0, stderr
     after = complete_runs(out)
