@@ -137,13 +137,7 @@ def throughput(case: str, runs: int, intervals: int, workers: int, reuse: bool) 
         wall = time.perf_counter() - begin
     solved = sum(r["status"] == "solved" for r in results)
     return {
-        "case": case,
-        "intervals": intervals,
-        "runs": runs,
-        "workers": workers,
-        "reuse": reuse,
-        "seconds": wall,
-        "runs_per_second": runs / wall,
+        **_throughput(case, intervals, runs, workers, reuse, wall),
         "solved": solved,
         "median_iterations": float(np.median([r["iterations"] for r in results])),
         "nlp_seconds": float(sum(r["nlp_seconds"] for r in results)),
@@ -185,13 +179,7 @@ def batch_throughput(
         wall = time.perf_counter() - begin
     summaries = [o.summary for o in result.outcomes]
     return {
-        "case": case,
-        "intervals": intervals,
-        "runs": runs,
-        "workers": workers,
-        "reuse": reuse,
-        "seconds": wall,
-        "runs_per_second": runs / wall,
+        **_throughput(case, intervals, runs, workers, reuse, wall),
         "solved": result.count("solved"),
         "processes": len({s["run"]["pid"] for s in summaries}),
         "run_seconds": float(np.median([s["run"]["seconds"] for s in summaries])),
@@ -215,3 +203,16 @@ def accuracy(degrees: list[int], meshes: list[int], target: float = 1e-6) -> lis
         best = min(good, key=lambda t: t["solve_seconds"]) if good else None
         rows.append({"degree": degree, "target": target, "best": best, "tried": tried})
     return rows
+
+
+def _throughput(case: str, intervals: int, runs: int, workers: int, reuse: bool, wall: float):
+    """The fields every throughput record shares; ``wall`` [s] for all ``runs``."""
+    return {
+        "case": case,
+        "intervals": intervals,
+        "runs": runs,
+        "workers": workers,
+        "reuse": reuse,
+        "seconds": wall,
+        "runs_per_second": runs / wall,
+    }
