@@ -73,6 +73,26 @@ BAD_VALUES = {
         "solver.ipopt: max_wall_time: must be a number of seconds > 0",
     ),
     "zero-length duration": ("task.duration", 0.0, "task.duration.min: must be > 0"),
+    "unknown Ipopt option": (
+        "solver.ipopt",
+        {"mu_strategi": "adaptive"},
+        "solver.ipopt: mu_strategi: no such Ipopt option",
+    ),
+    "Ipopt setting out of its list": (
+        "solver.ipopt",
+        {"mu_strategy": "fast"},
+        "solver.ipopt: mu_strategy: Ipopt refuses the value 'fast'",
+    ),
+    "Ipopt number out of range": (
+        "solver.ipopt",
+        {"acceptable_tol": -1.0},
+        "solver.ipopt: acceptable_tol: Ipopt refuses the value -1.0",
+    ),
+    "Ipopt option of the wrong type": (
+        "solver.ipopt",
+        {"print_level": "loud"},
+        "solver.ipopt: print_level: Ipopt expects another type of value",
+    ),
 }
 BAD_ITEMS = {
     "no shape": ({"name": "nothing"}, "needs exactly one shape: 'box' or 'circle'"),
