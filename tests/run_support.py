@@ -130,8 +130,14 @@ def _half_written(self: Path, data: str, *args: Any, **kwargs: Any) -> int:
 
 def batch_process(paths: list[Path], out: Path, *args: str, solve: str = "slow_solve"):
     """``cartpend-ocp batch PATHS --out OUT ARGS`` in a process, solving with ``solve`` of
-    this module (default :func:`slow_solve`, so that the batch can be stopped midway)."""
+    this module (default :func:`slow_solve`, so that the batch can be stopped midway).
+
+    The process turns SIGINT into KeyboardInterrupt whatever it inherited: Python leaves an
+    inherited "ignore SIGINT" as it is, and a shell gives it to every background job
+    (``pytest ... &`` in a script), so a Ctrl-C test would otherwise see its SIGINT ignored
+    and the batch finish with exit 0."""
     script = (
+        "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "import sys, cartpend_ocp.batch as b, run_support\n"
         "real = b.run_batch\n"
         f"b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.{solve}, **k)\n"
