@@ -13,6 +13,18 @@ workers on it, so a large group is shared by every worker. A worker that crashes
 overruns the timeout fails its run alone and is replaced by a fresh one for the rest.
 With ``scheduler`` the same runs go to a Dask distributed cluster instead, one task (and one
 fresh worker process) per run.
+
+With ``warm_start="neighbour"`` (opt-in) each structure group is cut, in sweep order, into
+neighbour chains of ``chain_length`` consecutive runs (:func:`neighbour_chains`: fixed by the
+sweep alone, whatever the number of workers); one worker solves a chain's runs in order, each
+from the primal-dual point of the chain's last run it solved and verified
+(:func:`cartpend_ocp.isolate.solve_in_chain`), the first of a chain from its own warm start.
+So the results do not depend on ``workers``; they may differ, within the solver's tolerance
+(or, on a non-convex problem, by landing in another local optimum), from the same run solved
+alone. A run's ``summary.json`` says which start was used (``warm_start`` and ``attempts``;
+the run block's ``chain``). A run resumed or retried is solved with the chain's runs still to
+do: a run whose predecessors are already complete has no neighbour and starts from its own
+warm start. On Dask there are no chains (one process per run).
 """
 
 from __future__ import annotations
@@ -57,12 +69,19 @@ CSV_FIGURES = (
     "objective",
     "max_abs_force",
     "min_clearance",
+    "warm_start",
     "iterations",
     "solve_seconds",
 )
 """Columns of ``summary.csv`` from each run's ``summary.json``, after the name and swept keys;
 then ``seconds`` (the run's wall time) and ``message``."""
 
+
+WARM_STARTS = ("own", "neighbour")
+"""``run_batch(warm_start=...)``: each run from its scenario's own warm start, or chained."""
+CHAIN_LENGTH = 10
+"""Runs per neighbour chain (the first of each starts cold): long enough that cold starts are
+few, short enough that a sweep of a few dozen runs still keeps every worker busy."""
 
 CONNECT_TIMEOUT = "10s"
 """How long to try reaching a Dask scheduler."""
@@ -122,6 +141,8 @@ def run_batch(
     retry_failed: bool = False,
     scheduler: str | None = None,
     reuse_workers: bool = True,
+    warm_start: str = "own",
+    chain_length: int = CHAIN_LENGTH,
     on_start: Callable[[int, int], None] | None = None,
     on_outcome: Callable[[Outcome], None] | None = None,
 ) -> BatchResult:
@@ -141,11 +162,17 @@ def run_batch(
     reuse_workers : let a worker process solve run after run, grouped by
         :func:`structure_key`, reusing its imports and built solvers; False: a fresh
         process per run. Either way a run's crash, kill or timeout fails that run only.
+    warm_start : ``"own"``: every run from its scenario's own warm start; ``"neighbour"``:
+        runs chained (module docstring), each from the last solved run of its chain; needs
+        the default solver and ``reuse_workers``, and is refused with ``scheduler``.
+    chain_length : runs per neighbour chain.
     on_start : called once planned, with the number of runs to solve and already complete.
     on_outcome : called with each outcome (the skipped ones first) as it is known.
     """
     out = Path(out)
     runs = [r if isinstance(r, Run) else Run(safe_name(r.name), r) for r in runs]
+    chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers, scheduler)
+    chains = neighbour_chains(runs, chain_length if chained else 1)
     client = connect(scheduler) if scheduler else None  # before anything is written
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -154,9 +181,11 @@ def run_batch(
         todo = [run for run in runs if not report.known(_complete(run, out, retry_failed))]
         if on_start is not None:
             on_start(len(todo), len(runs) - len(todo))
-        tasks = _Tasks(solve_fn, plots)
+        tasks = _Tasks(solve_fn, plots, chained)
         places = workers or default_workers()
-        interrupted = _execute(todo, out, client, places, tasks, timeout, report, reuse_workers)
+        interrupted = _execute(
+            todo, chains, out, client, places, tasks, timeout, report, reuse_workers
+        )
     finally:
         if client is not None:
             client.close()
@@ -164,19 +193,48 @@ def run_batch(
     return BatchResult(report.outcomes, table, len(runs), interrupted)
 
 
-def _execute(todo, out, client, workers, tasks, timeout, report, reuse) -> bool:
-    """Solve ``todo``; True when interrupted (Ctrl-C or SIGTERM)."""
+def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) -> bool:
+    """Solve ``todo`` (here by ``chains``); True when interrupted (Ctrl-C or SIGTERM)."""
     try:
         if client is not None:
             _run_dask(todo, out, client, tasks, timeout, report)
         else:
-            _run_local(todo, out, workers, tasks, timeout, report, reuse)
+            _run_local(todo, out, workers, tasks, timeout, report, reuse, chains)
     except KeyboardInterrupt:
         return True
     return False
 
 
 # --- planning ------------------------------------------------------------------------------------
+def _check_warm_start(warm_start, chain_length, solve_fn, reuse, scheduler) -> bool:
+    """True when the runs are to be chained; ValueError for a combination that cannot be."""
+    if warm_start not in WARM_STARTS:
+        raise ValueError(f"warm_start: one of {', '.join(WARM_STARTS)}, got {warm_start!r}")
+    if warm_start == "own":
+        return False
+    if chain_length < 1:
+        raise ValueError(f"chain_length: must be at least 1, got {chain_length}")
+    if scheduler:
+        raise ValueError("warm_start='neighbour': not on Dask (a fresh process per run)")
+    if solve_fn is not None or not reuse:
+        raise ValueError("warm_start='neighbour' needs the default solver and reuse_workers")
+    return chain_length > 1
+
+
+def neighbour_chains(runs: Sequence[Run], length: int) -> list[list[Run]]:
+    """The runs cut into chains: each :func:`structure_key` group, in the order of ``runs``,
+    into consecutive pieces of ``length`` runs (the last may be shorter); groups in order of
+    their first run. Fixed by ``runs`` alone."""
+    groups: dict[tuple, list[Run]] = {}
+    for run in runs:
+        groups.setdefault(structure_key(run.scenario), []).append(run)
+    return [
+        group[start : start + length]
+        for group in groups.values()
+        for start in range(0, len(group), length)
+    ]
+
+
 def _complete(run: Run, out: Path, retry_failed: bool) -> Outcome | None:
     """The run's outcome if ``out`` already holds it for the same resolved config."""
     path = out / run.name
@@ -208,10 +266,18 @@ class _Collector:
 class _Tasks:
     solve_fn: SolveFn | None
     plots: bool
+    chained: bool = False
 
-    def __call__(self, run: Run) -> Task:
-        extra = {"sweep": run.swept, "source": str(run.source) if run.source else None}
-        return Task.of(run.scenario, solve_fn=self.solve_fn, plots=self.plots, extra=extra)
+    def __call__(self, run: Run, chain: _Chain | None = None) -> Task:
+        extra: dict[str, Any] = {
+            "sweep": run.swept,
+            "source": str(run.source) if run.source else None,
+        }
+        if not (self.chained and chain is not None):
+            return Task.of(run.scenario, solve_fn=self.solve_fn, plots=self.plots, extra=extra)
+        position = chain.members.index(run.name)
+        extra["chain"] = {"id": chain.name, "position": position, "neighbour": None}
+        return Task.of(run.scenario, plots=self.plots, extra=extra, chain=chain.name)
 
 
 # --- here, worker processes reused per structure -------------------------------------------------
@@ -233,47 +299,79 @@ def structure_key(scenario: Scenario) -> tuple:
     return (Structure.of(scenario), scenario.ocp.jit, solver)
 
 
-class _Plan:
-    """The runs not yet started, grouped by :func:`structure_key`, each group in order."""
+@dataclass
+class _Chain:
+    """Runs one worker solves in order: a neighbour chain, or a single run.
 
-    def __init__(self, runs: Sequence[Run]):
-        self.groups: dict[tuple, deque[Run]] = {}
-        for run in runs:
-            self.groups.setdefault(structure_key(run.scenario), deque()).append(run)
+    ``name`` is the chain's first run in the sweep (its id); ``members`` the names of every
+    run of the chain, complete ones too (positions); ``runs`` those still to start."""
+
+    name: str
+    members: list[str]
+    runs: deque[Run]
+    started: bool = False
+
+
+class _Plan:
+    """The chains not yet started, grouped by :func:`structure_key`, each group in order.
+
+    ``runs`` are the runs to solve; ``chains`` (default: each run alone) cut them into
+    chains, as :func:`neighbour_chains` (a chain's runs may be only part of it: the others
+    complete), in sweep order."""
+
+    def __init__(self, runs: Sequence[Run], chains: Sequence[Sequence[Run]] | None = None):
+        todo = {run.name for run in runs}
+        self.groups: dict[tuple, deque[_Chain]] = {}
+        for chain in chains if chains is not None else [[run] for run in runs]:
+            left = deque(run for run in chain if run.name in todo)
+            if left:
+                key = structure_key(chain[0].scenario)
+                members = [run.name for run in chain]
+                self.groups.setdefault(key, deque()).append(_Chain(members[0], members, left))
 
     def __bool__(self) -> bool:
         return bool(self.groups)
 
-    def take(self, key: tuple | None, attended: Counter) -> tuple[tuple, Run]:
-        """The next run for a worker last on group ``key``: that group's while it lasts,
+    def take(self, key: tuple | None, attended: Counter) -> tuple[tuple, _Chain]:
+        """The next chain for a worker last on group ``key``: that group's while it lasts,
         else one of the group with the fewest workers on it (the larger on a tie)."""
         if key not in self.groups:
             key = min(self.groups, key=lambda k: (attended[k], -len(self.groups[k])))
         group = self.groups[key]
-        run = group.popleft()
+        chain = group.popleft()
         if not group:
             del self.groups[key]
-        return key, run
+        return key, chain
 
 
 @dataclass
 class _Slot:
-    """One of the ``workers`` places: its worker process, its group, its running job."""
+    """One of the ``workers`` places: its worker process, its group, its chain, its job."""
 
     worker: Worker | None = None
     key: tuple | None = None
+    chain: _Chain | None = None
     job: tuple[Run, IsolatedRun] | None = None
 
-    def begin(self, run: Run, key: tuple, task: Task, out: Path, timeout, reuse: bool) -> None:
-        """Start ``run`` on this slot's worker (a fresh one if it has none or it is spent)."""
-        if self.worker is not None and (not self.worker.alive or self.worker.runs >= RECYCLE):
+    @property
+    def busy(self) -> bool:
+        """Solving a run, or with runs of its chain still to start."""
+        return self.job is not None or bool(self.chain and self.chain.runs)
+
+    def begin(self, tasks: _Tasks, out: Path, timeout, reuse: bool) -> None:
+        """Start the next run of the chain on this slot's worker (a fresh one if it has none
+        or it is dead; one spent is replaced only between chains)."""
+        fresh_chain, self.chain.started = not self.chain.started, True
+        spent = self.worker is not None and self.worker.runs >= RECYCLE
+        if self.worker is not None and (not self.worker.alive or (spent and fresh_chain)):
             self.worker.close()
             self.worker = None
         if reuse and self.worker is None:
             self.worker = Worker().start()
+        run = self.chain.runs.popleft()
         job = IsolatedRun(stage_dir(out, run.name), timeout)
-        self.key, self.job = key, (run, job)  # before starting: an interrupt discards it
-        job.start(task, worker=self.worker)
+        self.job = (run, job)  # before starting: an interrupt discards it
+        job.start(tasks(run, self.chain), worker=self.worker)
 
     def finish(self, out: Path) -> Outcome | None:
         """The running job's outcome once it ended; a worker that did not survive is dropped."""
@@ -308,17 +406,19 @@ def _run_local(
     timeout: float | None,
     report,
     reuse: bool = True,
+    chains: Sequence[Sequence[Run]] | None = None,
 ) -> None:
-    plan = _Plan(todo)
+    plan = _Plan(todo, chains)
     slots = [_Slot() for _ in range(min(workers, len(todo)))]
     graceful = False
     try:
-        while plan or any(slot.job for slot in slots):
+        while plan or any(slot.busy for slot in slots):
             for slot in slots:
-                if slot.job is None and plan:
-                    attended = Counter(s.key for s in slots if s.job is not None)
-                    key, run = plan.take(slot.key, attended)
-                    slot.begin(run, key, tasks(run), out, timeout, reuse)
+                if slot.job is None and not slot.busy and plan:
+                    attended = Counter(s.key for s in slots if s.busy)
+                    slot.key, slot.chain = plan.take(slot.key, attended)
+                if slot.job is None and slot.busy:
+                    slot.begin(tasks, out, timeout, reuse)
             for slot in slots:
                 if slot.job is not None and (outcome := slot.finish(out)) is not None:
                     report(outcome)

@@ -19,6 +19,7 @@ from typing import Any
 
 from cartpend_ocp import __version__
 from cartpend_ocp import commands as commands_
+from cartpend_ocp.batch import CHAIN_LENGTH, WARM_STARTS
 from cartpend_ocp.commands import BAD_INPUT, INTERRUPTED, NOT_VERIFIED, PROG, BadInputError
 
 
@@ -147,6 +148,7 @@ def _add_batch(commands) -> None:
             "batch configs/sweeps/pendulum_mass.yaml --workers 4",
             "batch configs/ --out runs --timeout 300",
             "batch configs/sweeps/ --scheduler tcp://10.0.0.5:8786",
+            "batch configs/sweeps/pendulum_mass.yaml --warm-start neighbour",
         ],
         commands_.batch,
     )
@@ -156,6 +158,21 @@ def _add_batch(commands) -> None:
     sub.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, tcp://host:port")
     sub.add_argument("--timeout", type=float, metavar="SECONDS", help="limit per run")
     sub.add_argument("--retry-failed", action="store_true", help="re-solve unsolved runs too")
+    sub.add_argument(
+        "--warm-start",
+        choices=WARM_STARTS,
+        default="own",
+        help="own: each run from its scenario's warm start (default); neighbour: each run of "
+        "a structure from the last solved run of its chain of --chain-length consecutive runs "
+        "(sweep order; not with --scheduler)",
+    )
+    sub.add_argument(
+        "--chain-length",
+        type=int,
+        default=CHAIN_LENGTH,
+        metavar="N",
+        help=f"runs per neighbour chain (default {CHAIN_LENGTH})",
+    )
     sub.add_argument("--no-plots", action="store_true", help="skip the pictures in plots/")
     sub.add_argument("--no-progress", action="store_true", help="no progress bar or run lines")
     _add_json(sub)

@@ -132,7 +132,8 @@ def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
 
 # --- batch ---------------------------------------------------------------------------------------
 def batch(args: argparse.Namespace) -> int:
-    """``batch FILE|DIR ... [--workers N] [--scheduler ADDRESS] [--out DIR] ...``."""
+    """``batch FILE|DIR ... [--workers N] [--scheduler ADDRESS] [--warm-start own|neighbour]
+    [--chain-length N] [--out DIR] ...``."""
     from cartpend_ocp.batch import SchedulerError, run_batch
     from cartpend_ocp.sweep import collect_runs
 
@@ -152,6 +153,8 @@ def batch(args: argparse.Namespace) -> int:
             plots=not args.no_plots,
             retry_failed=args.retry_failed,
             scheduler=args.scheduler,
+            warm_start=args.warm_start,
+            chain_length=args.chain_length,
             on_start=progress.start,
             on_outcome=progress,
         )
@@ -174,6 +177,13 @@ def _check_batch_options(args: argparse.Namespace) -> None:
         problems.append(f"--workers: must be at least 1, got {args.workers}")
     if args.timeout is not None and not args.timeout > 0:
         problems.append(f"--timeout: must be > 0 seconds, got {args.timeout:g}")
+    if args.chain_length < 1:
+        problems.append(f"--chain-length: must be at least 1, got {args.chain_length}")
+    if args.warm_start == "neighbour" and args.scheduler:
+        problems.append(
+            "--warm-start neighbour: not with --scheduler (Dask runs each run in a fresh "
+            "process, with no neighbour)"
+        )
     if args.scheduler:
         from cartpend_ocp.batch import import_distributed
 

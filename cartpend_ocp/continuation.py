@@ -34,6 +34,7 @@ from cartpend_ocp.optimise import (
     CONVERGED,
     DEFAULT_WALL_TIME,
     Attempt,
+    Iterate,
     Solution,
     solve_problem,
 )
@@ -53,6 +54,9 @@ COARSE_FACTOR = 4
 """The coarse mesh of the mesh continuation has ``N / COARSE_FACTOR`` intervals."""
 COARSE_MIN = 8
 """Fewest intervals of the coarse mesh."""
+NEIGHBOUR_MAX_ITER = 100
+"""Most Ipopt iterations of the attempt from a neighbour's iterate (a neighbour far enough
+away to need more is better left to the scenario's own warm start)."""
 
 
 @dataclass
@@ -105,16 +109,24 @@ def solve_with_continuation(
     scenario: Scenario,
     guess: Trajectory | str | None = None,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
+    *,
+    neighbour: Iterate | None = None,
 ) -> Solution:
     """The first verified solution of the attempts in the module docstring, or the closest.
 
     The returned :class:`Solution` carries ``attempts`` (every attempt, in order) and, when
     not solved, ``diagnosis`` (ranked violated constraints of its trajectory, then hints).
+    Its ``warm_start`` is ``neighbour`` when the attempt from ``neighbour`` was the one
+    verified.
     """
     run = Run(scenario, tolerances, Clock.of(scenario), [], [])
     unreadable = _unreadable_file(scenario, guess)
     if unreadable is not None:
         return unreadable
+    if neighbour is not None:
+        solution = _from_neighbour(run, neighbour)
+        if solution is not None and solution.solved:
+            return replace(solution, attempts=tuple(run.attempts))
     for attempt in _attempts(run, guess):
         solution = attempt()
         if solution is not None and solution.solved:
@@ -146,6 +158,30 @@ def _attempts(run: Run, guess: Trajectory | str | None) -> Iterator[Callable[[],
             yield lambda name=name: _warm(run, name)
     yield lambda: _homotopy(run)
     yield lambda: _coarse_to_fine(run)
+
+
+def _from_neighbour(run: Run, neighbour: Iterate) -> Solution | None:
+    """One solve from a neighbouring run's primal-dual point (no refinement: a neighbour
+    start that is not verified at once gives way to the scenario's own warm start)."""
+    capped = run.clock.capped(_fewer_iterations(run.scenario, NEIGHBOUR_MAX_ITER))
+    if capped is None:
+        return None
+    began = time.perf_counter()
+    problem = DEFAULT_CACHE.problem(Structure.of(run.scenario))
+    if neighbour.x.size != problem.size:  # another structure's point: no start at all
+        message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
+        run.record("neighbour", Solution("failed", message, warm_start="neighbour"), 0.0)
+        return None
+    solution = solve_problem(problem, capped, None, "neighbour", run.tolerances, iterate=neighbour)
+    run.record("neighbour", solution, time.perf_counter() - began)
+    return solution
+
+
+def _fewer_iterations(scenario: Scenario, most: int) -> Scenario:
+    if scenario.solver.max_iter <= most:
+        return scenario
+    solver = scenario.solver.model_copy(update={"max_iter": most})
+    return scenario.model_copy(update={"solver": solver})
 
 
 def _label(guess: Trajectory | str) -> str:

@@ -14,11 +14,18 @@ run, and the supervisor starts a fresh worker for the runs after it.
 
 The supervisor sends each run as a length-prefixed pickle on the worker's stdin and waits for a
 ``done`` line on its stdout; the worker redirects its own file descriptors 0-2 away from both.
+
+A task of a neighbour chain (:attr:`Task.chain`) is solved by :func:`solve_in_chain`: from the
+primal-dual point of the last run of the same chain this worker solved and verified, if any,
+falling back to the scenario's own warm start and continuation. The point stays in the worker
+process (a fresh worker, after a crash, starts its chain's next run from the scenario's own
+start).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import pickle
 import shutil
@@ -57,6 +64,9 @@ class Task:
     solve_fn: SolveFn | None = None
     plots: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
+    chain: str | None = None
+    """The neighbour chain the run is part of (solved by :func:`solve_in_chain`; only with the
+    default solver), or None."""
 
     @classmethod
     def of(cls, scenario: Scenario, **kwargs: Any) -> Task:
@@ -343,7 +353,10 @@ def _produce(payload: dict[str, Any], quiet: int) -> None:
         from cartpend_ocp.rundir import produce_run
 
         scenario = parse_scenario(task.scenario)
-        produce_run(scenario, stage, solve_fn=task.solve_fn, plots=task.plots, extra=task.extra)
+        solve_fn = task.solve_fn
+        if task.chain is not None:
+            solve_fn = functools.partial(solve_in_chain, chain=task.chain, notes=task.extra)
+        produce_run(scenario, stage, solve_fn=solve_fn, plots=task.plots, extra=task.extra)
     except BaseException as err:  # the run is unfinished and this process suspect: end it
         traceback.print_exc()
         sys.stderr.flush()
@@ -351,6 +364,41 @@ def _produce(payload: dict[str, Any], quiet: int) -> None:
         os._exit(code if isinstance(code, int) else 1)
     _redirect(quiet)
     os.close(output)
+
+
+_NEIGHBOUR: dict[str, tuple[Any, Any, str]] = {}
+"""In a worker process: its current chain -> (structure, iterate, run name) of the chain's
+last run solved and verified on that structure's own mesh."""
+
+
+def solve_in_chain(scenario: Scenario, chain: str, notes: dict[str, Any] | None = None) -> Any:
+    """Solve a run of neighbour chain ``chain``: from the primal-dual point of the last run of
+    the chain solved in this process, if any (the run's ``warm_start`` is then ``neighbour``),
+    else, or when that start is not verified, by the normal continuation.
+
+    ``notes["chain"]["neighbour"]``, if there, is set to the name of the run whose point was
+    offered (None without one): the run block of ``summary.json`` (``produce_run``'s
+    ``extra``, written after the solve).
+    """
+    import numpy as np
+
+    from cartpend_ocp.continuation import solve_with_continuation
+    from cartpend_ocp.transcription import Structure
+
+    structure = Structure.of(scenario)
+    for other in [c for c in _NEIGHBOUR if c != chain]:  # a new chain starts from nothing
+        del _NEIGHBOUR[other]
+    held = _NEIGHBOUR.get(chain)
+    usable = held is not None and held[0] == structure
+    if notes is not None and isinstance(notes.get("chain"), dict):
+        notes["chain"]["neighbour"] = held[2] if usable else None
+    solution = solve_with_continuation(scenario, neighbour=held[1] if usable else None)
+    own_mesh = len(solution.fractions) == structure.intervals and np.allclose(
+        solution.fractions, structure.mesh_fractions, rtol=0, atol=1e-15
+    )  # not a refined mesh, a structure of its own
+    if solution.solved and solution.iterate is not None and own_mesh:
+        _NEIGHBOUR[chain] = (structure, solution.iterate, scenario.name)
+    return solution
 
 
 def _redirect(fd: int) -> None:

@@ -7,6 +7,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -25,7 +26,8 @@ from run_support import (
     write_yaml,
 )
 
-from cartpend_ocp.batch import _Plan, run_batch, structure_key
+from cartpend_ocp.batch import _Plan, neighbour_chains, run_batch, structure_key
+from cartpend_ocp.config import parse_scenario
 from cartpend_ocp.rundir import read_summary
 from cartpend_ocp.sweep import collect_runs, load_runs
 
@@ -163,19 +165,87 @@ def test_runs_are_grouped_by_structure_and_a_large_group_shared(tmp_path: Path):
     interleaved = [first[0], second[0], first[1], second[1], first[2]]
     plan, order, key = _Plan(interleaved), [], None
     while plan:
-        key, run = plan.take(key, Counter())
-        order.append(run)
+        key, chain = plan.take(key, Counter())
+        order.extend(chain.runs)
     assert order == [first[0], first[1], first[2], second[0], second[1]]
     plan = _Plan(first)  # two workers, one group: both take from it
     busy = Counter()
     for _ in range(2):
-        key, _run = plan.take(None, busy)
+        key, _chain = plan.take(None, busy)
         busy[key] += 1
     assert busy == Counter({structure_key(first[0].scenario): 2})
     plan = _Plan(interleaved)  # two groups: a second worker starts on the other one
-    key, _run = plan.take(None, Counter())
-    other, _run = plan.take(None, Counter([key]))
+    key, _chain = plan.take(None, Counter())
+    other, _chain = plan.take(None, Counter([key]))
     assert other != key
+
+
+def test_neighbour_chains_are_fixed_by_the_sweep_order_alone(tmp_path: Path):
+    coarse = sweep_file(tmp_path, "coarse", {"model.pendulum_mass": [0.1, 0.2, 0.3, 0.4, 0.5]})
+    fine = write_yaml(
+        tmp_path / "fine.yaml",
+        small(name="fine", ocp={"intervals": 24}, sweep={"model.pendulum_mass": [0.1, 0.2]}),
+    )
+    a, b = load_runs(coarse), load_runs(fine)
+    interleaved = [a[0], b[0], a[1], a[2], b[1], a[3], a[4]]
+    chains = neighbour_chains(interleaved, 2)
+    assert chains == [[a[0], a[1]], [a[2], a[3]], [a[4]], [b[0], b[1]]]
+    assert neighbour_chains(interleaved, 1) == [[r] for r in a + b]
+    plan = _Plan([a[1], a[3], a[4], b[0]], chains)  # a resumed batch: the rest of each chain
+    taken = []
+    while plan:
+        _key, chain = plan.take(None, Counter())
+        taken.append((chain.name, chain.members, list(chain.runs)))
+    assert taken == [
+        (a[0].name, [a[0].name, a[1].name], [a[1]]),
+        (a[2].name, [a[2].name, a[3].name], [a[3]]),
+        (a[4].name, [a[4].name], [a[4]]),
+        (b[0].name, [b[0].name, b[1].name], [b[0]]),
+    ]
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"warm_start": "nearest"},
+        {"warm_start": "neighbour", "chain_length": 0},
+        {"warm_start": "neighbour", "solve_fn": real_solve},
+        {"warm_start": "neighbour", "reuse_workers": False},
+        {"warm_start": "neighbour", "scheduler": "tcp://127.0.0.1:9"},
+    ],
+)
+def test_a_neighbour_chain_that_cannot_be_is_refused_before_anything(options, tmp_path: Path):
+    with pytest.raises(ValueError, match="warm_start|chain_length"):
+        run_batch([parse_scenario(small())], tmp_path / "out", **options)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_chain_warm_starts_from_its_last_solved_run_and_a_resumed_run_alone_is_cold(
+    tmp_path: Path,
+):
+    sweep = sweep_file(tmp_path, "chain", {"model.pendulum_mass": [0.1, 0.11, 0.12, 0.13, 0.14]})
+    runs, out = load_runs(sweep), tmp_path / "out"
+    result = run_batch(runs, out, 2, plots=False, warm_start="neighbour", chain_length=3)
+    assert result.all_solved
+    summaries = [read_summary(out / r.name) for r in runs]
+    assert [s["warm_start"] for s in summaries] == [
+        "linear", "neighbour", "neighbour", "linear", "neighbour"
+    ]  # fmt: skip
+    chain = [s["run"]["chain"] for s in summaries]
+    assert [c["id"] for c in chain] == [runs[0].name] * 3 + [runs[3].name] * 2
+    assert [c["position"] for c in chain] == [0, 1, 2, 0, 1]
+    assert [c["neighbour"] for c in chain] == [None, runs[0].name, runs[1].name, None, runs[3].name]
+    assert [a["name"] for a in summaries[1]["attempts"]] == ["neighbour"]
+    assert summaries[1]["iterations"] < summaries[0]["iterations"]
+    assert len({s["run"]["pid"] for s in summaries[:3]}) == 1  # one worker solved the chain
+    again = load_runs(sweep)  # the middle of the first chain redone alone: no neighbour
+    shutil.rmtree(out / runs[1].name)
+    resumed = run_batch(again, out, 2, plots=False, warm_start="neighbour", chain_length=3)
+    assert [o.run.name for o in resumed.outcomes if not o.skipped] == [runs[1].name]
+    redone = read_summary(out / runs[1].name)
+    assert redone["status"] == "solved" and redone["warm_start"] == "linear"
+    assert redone["run"]["chain"] == {"id": runs[0].name, "position": 1, "neighbour": None}
+    assert redone["objective"] == pytest.approx(summaries[1]["objective"], rel=1e-6)
 
 
 def _wait_for_runs(out: Path, count: int, limit: float = 60.0) -> None:

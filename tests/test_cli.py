@@ -111,7 +111,12 @@ def test_a_bad_sweep_in_a_batch_writes_nothing(tmp_path: Path, capsys):
 
 @pytest.mark.parametrize(
     "args",
-    [["--workers", "0"], ["--timeout", "-1"]],
+    [
+        ["--workers", "0"],
+        ["--timeout", "-1"],
+        ["--chain-length", "0"],
+        ["--warm-start", "neighbour", "--scheduler", "tcp://127.0.0.1:9"],
+    ],
 )
 def test_bad_batch_options(args, tmp_path: Path, capsys):
     path = sweep_file(tmp_path)
@@ -204,15 +209,20 @@ def test_analytic_prints_the_three_phases(tmp_path: Path, capsys):
     assert [p["name"] for p in body["phases"]] == ["raise", "carry", "lower"]
 
 
-def test_a_batch_on_the_command_line(tmp_path: Path):
+@pytest.mark.parametrize("start", ["own", "neighbour"])
+def test_a_batch_on_the_command_line(start, tmp_path: Path):
     path = sweep_file(tmp_path, "s", {"model.pendulum_mass": [0.1, 0.2]})
     out = tmp_path / "runs"
-    result = cli("batch", str(path), "--out", str(out), "--workers", "2", "--no-plots", "--json")
+    options = ["--workers", "2", "--no-plots", "--json", "--warm-start", start]
+    result = cli("batch", str(path), "--out", str(out), *options)
     assert result.returncode == 0, result.stderr
     body = json.loads(result.stdout)
     assert [r["status"] for r in body["runs"]] == ["solved", "solved"]
     assert Path(body["summary_csv"]) == (out / "summary.csv").resolve()
     assert "Traceback" not in result.stderr
+    starts = [json.loads((Path(r["path"]) / "summary.json").read_text()) for r in body["runs"]]
+    chained = ["linear", "neighbour"] if start == "neighbour" else ["linear", "linear"]
+    assert [s["warm_start"] for s in sorted(starts, key=lambda s: s["name"])] == chained
 
 
 def test_feasibility_mode_records_a_zero_objective_and_explains_a_failure(tmp_path: Path, capsys):

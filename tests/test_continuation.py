@@ -37,3 +37,29 @@ def test_homotopy_scales_obstacles_about_their_centres(default_scenario):
     assert circle.radius == pytest.approx(0.025) and circle.center == (0.25, 0.2)
     assert half.obstacles.clearance == pytest.approx(0.01)
     assert default_scenario.obstacles.shapes()[0].x == (-0.08, 0.02)
+
+
+def test_a_neighbours_iterate_is_tried_first_and_given_up_for_the_own_warm_start():
+    from run_support import small
+
+    from cartpend_ocp.config import parse_scenario
+    from cartpend_ocp.continuation import solve_with_continuation
+    from cartpend_ocp.optimise import Iterate
+
+    first = parse_scenario(small(name="first"))
+    second = parse_scenario(small(name="second", model={**small()["model"], "pendulum_mass": 0.21}))
+    own = solve_with_continuation(second)
+    source = solve_with_continuation(first)
+    chained = solve_with_continuation(second, neighbour=source.iterate)
+    assert chained.solved and chained.warm_start == "neighbour"
+    assert [a.name for a in chained.attempts] == ["neighbour"]
+    assert chained.iterations < own.iterations
+    assert chained.objective == pytest.approx(own.objective, rel=1e-6)
+    other = Iterate(source.iterate.x[:-1], source.iterate.lam_x[:-1], source.iterate.lam_g)
+    fallen = solve_with_continuation(second, neighbour=other)  # not of this structure
+    assert fallen.solved and fallen.warm_start == "linear"
+    assert [(a.name, a.status) for a in fallen.attempts] == [
+        ("neighbour", "failed"),
+        ("linear", "solved"),
+    ]
+    assert "variables" in fallen.attempts[0].message

@@ -4,10 +4,12 @@ Two tiny scenarios (a transfer, and the obstacle course) are solved by ``cartpen
 in two separate processes and by ``cartpend-ocp batch`` with one and with two workers; every
 ``trajectory.csv`` must agree to 1e-9. So must sweeps of both solved by a batch whose worker
 processes reuse their built solvers run after run (one worker, two) and by one with a fresh
-process per run. Each batch run's summary is then checked against its
-``trajectory.csv`` by an independent re-simulation: each interval integrated from its node
-under the CSV's piecewise-constant force (:func:`cartpend_ocp.simulate.integrate_interval`),
-the rail, the force and the rod's distance to the obstacles checked on the simulated path.
+process per run; and the transfer's sweep solved in neighbour chains (each run from the last
+solved run of its chain) must agree to 1e-9 between one and two workers. Each batch run's
+summary is then checked against its ``trajectory.csv`` by an independent re-simulation: each
+interval integrated from its node under the CSV's piecewise-constant force
+(:func:`cartpend_ocp.simulate.integrate_interval`), the rail, the force and the rod's distance
+to the obstacles checked on the simulated path.
 """
 
 from __future__ import annotations
@@ -79,8 +81,9 @@ def test_same_trajectory_run_to_run_and_for_any_workers(solved, name):
 
 @pytest.fixture(scope="module")
 def reused(tmp_path_factory) -> dict[str, Path]:
-    """Sweeps of both scenarios by batches: ``one``/``two`` workers reusing their solvers, and
-    ``fresh`` (a new process per run)."""
+    """Sweeps of both scenarios by batches: ``one``/``two`` workers reusing their solvers,
+    ``fresh`` (a new process per run), and ``chain-1``/``chain-2`` (the transfer's sweep alone,
+    in neighbour chains of two runs, one and two workers)."""
     root = tmp_path_factory.mktemp("reuse")
     transfer, obstacle = scenario_files(root / "scenarios")
     sweeps = {
@@ -92,9 +95,18 @@ def reused(tmp_path_factory) -> dict[str, Path]:
         write_yaml(file, {**data, "sweep": sweep})
     runs = collect_runs([root / "scenarios"])
     outs = {}
-    for how, workers, reuse in (("one", 1, True), ("two", 2, True), ("fresh", 2, False)):
+    plain = {"warm_start": "own"}
+    chained = {"warm_start": "neighbour", "chain_length": 2}
+    for how, workers, reuse, start in (
+        ("one", 1, True, plain),
+        ("two", 2, True, plain),
+        ("fresh", 2, False, plain),
+        ("chain-1", 1, True, chained),
+        ("chain-2", 2, True, chained),
+    ):
         outs[how] = root / how
-        result = run_batch(runs, outs[how], workers, plots=False, reuse_workers=reuse)
+        todo = [r for r in runs if start is plain or r.name.startswith("transfer")]
+        result = run_batch(todo, outs[how], workers, plots=False, reuse_workers=reuse, **start)
         assert result.all_solved, [(o.run.name, o.status) for o in result.outcomes]
     return outs
 
@@ -114,6 +126,25 @@ def test_a_reused_solver_gives_the_same_trajectory_as_a_fresh_one(reused):
             np.testing.assert_allclose(other, fresh, rtol=0, atol=1e-9, err_msg=f"{how} {name}")
     later = [json.loads((reused["one"] / r / "summary.json").read_text()) for r in runs]
     assert sum(s["build_seconds"] == 0.0 for s in later) >= 2  # built solvers were reused
+
+
+def test_neighbour_chains_give_the_same_trajectories_for_any_workers(reused):
+    runs = sorted(p.name for p in reused["chain-1"].iterdir() if (p / "summary.json").exists())
+    assert len(runs) == 3
+    starts = []
+    for name in runs:
+        one = np.loadtxt(reused["chain-1"] / name / "trajectory.csv", delimiter=",", skiprows=1)
+        two = np.loadtxt(reused["chain-2"] / name / "trajectory.csv", delimiter=",", skiprows=1)
+        assert one.shape == two.shape
+        np.testing.assert_allclose(two, one, rtol=0, atol=1e-9, err_msg=name)
+        fresh = np.loadtxt(reused["fresh"] / name / "trajectory.csv", delimiter=",", skiprows=1)
+        np.testing.assert_allclose(one, fresh, rtol=0, atol=1e-4, err_msg=name)  # same optimum
+        summaries = [json.loads((reused[h] / name / "summary.json").read_text()) for h in
+                     ("chain-1", "chain-2")]  # fmt: skip
+        assert summaries[0]["warm_start"] == summaries[1]["warm_start"]
+        assert summaries[0]["iterations"] == summaries[1]["iterations"]
+        starts.append(summaries[0]["warm_start"])
+    assert starts == ["linear", "neighbour", "linear"]  # chains [0.1, 0.2], [0.3]
 
 
 def resimulated(scenario, trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
