@@ -41,7 +41,7 @@ import numpy as np
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.model import CartPendulum
 from cartpend_ocp.obstacles import Box, Obstacle, rod_distance
-from cartpend_ocp.simulate import integrate_intervals, simulate, state_event
+from cartpend_ocp.simulate import integrate_grid, simulate, state_event
 from cartpend_ocp.trajectory import Phase, Trajectory
 
 DT = 0.002
@@ -337,13 +337,38 @@ class AnalyticSolution:
 def analytic_trajectory(scenario: Scenario) -> AnalyticSolution:
     """The three-phase trajectory from ``task.start``; it ends wherever it lands.
 
-    It generally neither stops at the goal nor stays on the rail: the figures say so.
+    It generally neither stops at the goal nor stays on the rail: the figures say so. The
+    last :data:`KEPT` solutions are kept, by the parts of the scenario they depend on (a run
+    asks twice: for an analytic warm start and for its run directory); their arrays are
+    read-only, since every caller shares them.
 
     Raises
     ------
     ValueError
         When no constant force performs the raise (see :func:`raise_force`).
     """
+    key = (scenario.model, scenario.limits, scenario.task, scenario.obstacles, scenario.analytic)
+    if key not in _KEPT:
+        _KEPT[key] = _read_only(_three_phases(scenario))
+        while len(_KEPT) > KEPT:
+            del _KEPT[next(iter(_KEPT))]
+    return _KEPT[key]
+
+
+KEPT = 8
+"""Analytic solutions :func:`analytic_trajectory` keeps (the oldest are dropped)."""
+_KEPT: dict[tuple, AnalyticSolution] = {}
+
+
+def _read_only(solution: AnalyticSolution) -> AnalyticSolution:
+    """The solution with its trajectory's arrays made read-only (shared by every caller)."""
+    for array in (solution.trajectory.t, solution.trajectory.states, solution.trajectory.force):
+        array.setflags(write=False)
+    return solution
+
+
+def _three_phases(scenario: Scenario) -> AnalyticSolution:
+    """:func:`analytic_trajectory`, computed."""
     model = scenario.model.to_model()
     start = np.array(scenario.task.start.values(), dtype=float)
     theta_t = choose_target_angle(scenario)
@@ -414,9 +439,11 @@ def _join(
 
 
 def _dense_sampler(model, t, states, force, carry_span):
-    """Exact states between the nodes: closed form in the carry, else re-integration from
-    the node before under its (constant) force."""
+    """Exact states between the nodes: closed form in the carry; in the raise and in the
+    lowering, each under its constant force, one CVODES run per phase through all the times
+    asked for (:func:`_swing_states`), rather than a re-integration from a node per time."""
     switch = states[np.searchsorted(t, carry_span[0])]
+    swings = ((t[0], carry_span[0]), (carry_span[1], t[-1]))
 
     def sample(times: np.ndarray) -> np.ndarray:
         times = np.atleast_1d(np.asarray(times, dtype=float))
@@ -424,10 +451,32 @@ def _dense_sampler(model, t, states, force, carry_span):
         out = states[idx].copy()
         carry = (times > carry_span[0]) & (times < carry_span[1])
         out[carry] = carry_states(model, switch, times[carry] - carry_span[0])
-        swing = ~carry & (times > t[idx])
-        if np.any(swing):
-            k = idx[swing]
-            out[swing] = integrate_intervals(model, states[k], force[k], times[swing] - t[k])
+        between = ~carry & (times > t[idx])
+        for start, end in swings:
+            inside = between & (times > start) & (times <= end)
+            if np.any(inside):
+                k = slice(np.searchsorted(t, start), np.searchsorted(t, end) + 1)
+                out[inside] = _swing_states(model, t[k], states[k], force[k][0], times[inside])
         return out
 
     return sample
+
+
+def _swing_states(
+    model: CartPendulum, t: np.ndarray, states: np.ndarray, force: float, times: np.ndarray
+) -> np.ndarray:
+    """States (K, 4) at ``times`` (K,) [s] within one phase's nodes ``t`` (M,), ``states``
+    (M, 4), under its constant ``force`` [N].
+
+    One CVODES run from the first node passes through the other nodes and the times. The
+    nodes were simulated step by step (restarted at each node), so the run drifts from them
+    (by ~1e-9 over a swing); each time gets the drift interpolated linearly between its two
+    nodes added back, so the samples meet every node exactly and differ from a re-integration
+    from the node before by ~1e-12.
+    """
+    grid, back = np.unique(np.concatenate([t[1:], times]), return_inverse=True)
+    run = integrate_grid(model, states[0], force, np.concatenate([t[:1], grid]))[back]
+    drift = states - np.vstack([states[0], run[: t.size - 1]])
+    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
+    u = ((times - t[k]) / (t[k + 1] - t[k]))[:, None]
+    return run[t.size - 1 :] + (1.0 - u) * drift[k] + u * drift[k + 1]

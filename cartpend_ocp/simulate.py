@@ -1,22 +1,28 @@
 """Adaptive simulation of the cart-pendulum with CVODES, and precise event location.
 
-Two entry points:
+Three entry points:
 
 - :func:`integrate_interval` (and the batched :func:`integrate_intervals`) carry a state over
   one interval of constant force, exact to the integrator's tolerance. The CasADi integrator
   behind them is built once per model, over unit time with the force and the interval length as
   parameters (``ds/dtau = h f(s, F)``), so a call costs about a tenth of a millisecond and a
   negative ``h`` integrates backwards.
+  :func:`integrate_intervals` remembers the intervals it and :func:`simulate` integrated
+  (keyed by the inputs bit for bit, so an answer from memory is the very number a new
+  integration gives): verifying a trajectory just simulated costs no second integration.
+- :func:`integrate_grid` carries a state through many output times under one constant force
+  in a single CVODES run (the integrator's own output grid), rather than one call per time.
 - :func:`simulate` integrates a force signal (a constant, a :class:`Trajectory` held piecewise
   constant, or a callable ``force(t, s)``) over a time span, records the states on an output
   grid and stops at terminal events, located to ~1e-13 s by root-finding on re-integrations
-  from the last grid point.
+  from the last grid point. Each output step restarts CVODES from the step's first node; under
+  a piecewise-constant force up to :data:`RUN_STEPS` such steps are chained in one call.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -30,6 +36,13 @@ RTOL = 1e-13
 """Relative tolerance of every CVODES integration."""
 ATOL = 1e-15
 """Absolute tolerance of every CVODES integration."""
+RUN_STEPS = 64
+"""Output steps of :func:`simulate` chained in one CasADi call (events are looked for after
+each such run, so a terminal event wastes at most this many steps)."""
+MEMORY = 20_000
+"""Interval integrations :func:`integrate_intervals` remembers per model, for the last
+:data:`MODELS_REMEMBERED` models (the oldest are forgotten): a few MB at the most."""
+MODELS_REMEMBERED = 4
 
 ForceSignal = float | Trajectory | Callable[[float, np.ndarray], float]
 """A constant [N], a trajectory whose ``force_at`` (zero-order hold) is applied, or
@@ -57,12 +70,70 @@ def integrate_interval(model: CartPendulum, s0: np.ndarray, force: float, h: flo
 def integrate_intervals(
     model: CartPendulum, s0: np.ndarray, force: np.ndarray, h: np.ndarray
 ) -> np.ndarray:
-    """Batched :func:`integrate_interval`: states (K, 4), forces (K,) [N], lengths (K,) [s]."""
+    """Batched :func:`integrate_interval`: states (K, 4), forces (K,) [N], lengths (K,) [s].
+
+    Intervals integrated before (here or by :func:`simulate`) with the same inputs, bit for
+    bit, are answered from memory; the others in one mapped CVODES call.
+    """
     s0 = np.atleast_2d(np.asarray(s0, dtype=float))
     k = s0.shape[0]
-    params = np.vstack([np.broadcast_to(force, (k,)), np.broadcast_to(h, (k,))])
-    result = interval_integrator(model).map(k)(x0=s0.T, p=params)
-    return np.asarray(result["xf"]).T
+    inputs = np.column_stack([s0, np.broadcast_to(force, (k,)), np.broadcast_to(h, (k,))])
+    memory = _memory(model)
+    keys = [row.tobytes() for row in inputs]
+    known = [memory.get(key) for key in keys]
+    missing = [i for i, end in enumerate(known) if end is None]
+    if missing:
+        mapped = interval_integrator(model).map(len(missing))
+        ends = np.asarray(mapped(x0=inputs[missing, :4].T, p=inputs[missing, 4:].T)["xf"]).T
+        for i, end in zip(missing, ends, strict=True):
+            known[i] = end
+        _remember(model, [keys[i] for i in missing], ends)
+    return np.array(known).reshape(k, 4)
+
+
+@lru_cache(maxsize=MODELS_REMEMBERED)
+def _memory(model: CartPendulum) -> dict[bytes, np.ndarray]:
+    """A model's interval ends (4,) by the bytes of their inputs ``[s0 (4), F, h]``."""
+    return {}
+
+
+def _remember(model: CartPendulum, keys: list[bytes], ends: np.ndarray) -> None:
+    """Store interval ends (K, 4) under their keys, forgetting the oldest beyond
+    :data:`MEMORY`."""
+    memory = _memory(model)
+    memory.update(zip(keys, ends, strict=True))
+    while len(memory) > MEMORY:
+        del memory[next(iter(memory))]
+
+
+def forget() -> None:
+    """Clear what :func:`integrate_intervals` remembers."""
+    _memory.cache_clear()
+
+
+def integrate_grid(
+    model: CartPendulum, s0: np.ndarray, force: float, times: np.ndarray
+) -> np.ndarray:
+    """States (K, 4) at ``times[1:]`` [s] from ``s0`` (4,) at ``times[0]`` under a constant
+    ``force`` [N]: one CVODES run with the later times as its output grid.
+
+    ``times`` (K + 1,) must increase strictly. The integrator is built for the grid (about
+    half a millisecond), so this pays from a few dozen times on.
+    """
+    times = np.asarray(times, dtype=float)
+    span = float(times[-1] - times[0])
+    s, p = ca.SX.sym("s", 4), ca.SX.sym("p", 2)
+    dae = {"x": s, "p": p, "ode": p[1] * model.rhs(s, p[0])}
+    grid = list((times[1:] - times[0]) / span)
+    integrator = ca.integrator("grid", "cvodes", dae, 0.0, grid, cvodes_options())
+    result = integrator(x0=np.asarray(s0, dtype=float), p=[force, span])
+    return np.asarray(result["xf"]).reshape(4, -1).T
+
+
+@lru_cache(maxsize=64)
+def _chained(model: CartPendulum, steps: int) -> ca.Function:
+    """``steps`` interval integrations chained (``x0 -> xf -> x0``), all ends as columns."""
+    return interval_integrator(model).mapaccum(steps)
 
 
 def cvodes_options() -> dict[str, float]:
@@ -144,23 +215,45 @@ class SimulationResult:
 
 
 # --- the force signal -----------------------------------------------------------------------
-def _signal(
-    model: CartPendulum, force: ForceSignal
-) -> tuple[Stepper, Callable[[float, np.ndarray], float], np.ndarray]:
-    """A stepper, the force's value ``(t, s) -> F`` and the times where the force jumps."""
+@dataclass(frozen=True)
+class _Signal:
+    """A force signal made ready for :func:`simulate`.
+
+    Attributes
+    ----------
+    step : one step ``(t, s, h)`` from any state (events are located with it).
+    value : the force ``(t [s], s (4,)) -> F`` [N] recorded at a node.
+    jumps : times [s] where the force jumps (none for a constant or a law).
+    held : the force [N] held from each of the times (K,) given, for a piecewise-constant
+        signal; None for a force law, which is stepped node by node.
+    """
+
+    step: Stepper
+    value: Callable[[float, np.ndarray], float]
+    jumps: np.ndarray
+    held: Callable[[np.ndarray], np.ndarray] | None
+
+
+def _signal(model: CartPendulum, force: ForceSignal) -> _Signal:
+    """The :class:`_Signal` of a constant, a trajectory's held force or a force law."""
     if isinstance(force, Trajectory):
 
-        def held(t: float, s: np.ndarray) -> float:
+        def value(t: float, s: np.ndarray) -> float:
             return float(force.force_at(t))
 
-        return (lambda t, s, h: integrate_interval(model, s, held(t, s), h)), held, force.t
+        def step(t: float, s: np.ndarray, h: float) -> np.ndarray:
+            return integrate_interval(model, s, value(t, s), h)
+
+        return _Signal(step, value, force.t, force.force_at)
     if callable(force):
-        return _callable_stepper(model, force), lambda t, s: float(force(t, s)), np.empty(0)
-    value = float(force)
-    return (
-        (lambda t, s, h: integrate_interval(model, s, value, h)),
-        (lambda t, s: value),
-        (np.empty(0)),
+        law = _callable_stepper(model, force)
+        return _Signal(law, lambda t, s: float(force(t, s)), np.empty(0), None)
+    constant = float(force)
+    return _Signal(
+        lambda t, s, h: integrate_interval(model, s, constant, h),
+        lambda t, s: constant,
+        np.empty(0),
+        lambda times: np.full(np.shape(times), constant),
     )
 
 
@@ -250,24 +343,92 @@ def simulate(
     SimulationResult
         The trajectory on the grid (up to the terminal event) and the events found.
     """
-    step, force_value, jumps = _signal(model, force)
-    grid = _output_grid(t0, t_end, dt_out, jumps)
+    signal = _signal(model, force)
+    grid = _output_grid(t0, t_end, dt_out, signal.jumps)
     times, states, hits = [grid[0]], [np.asarray(s0, dtype=float)], []
-    for t_next in grid[1:]:
-        t, s = times[-1], states[-1]
-        s_next = step(t, s, t_next - t)
-        found = _events_in_step(step, events, t, s, t_next, s_next)
-        hits.extend(found)
-        stop = next((hit for hit in found if hit.terminal), None)
+    for run in _runs(grid, signal):
+        block = _advance(model, signal, run, states[-1])
+        stop = _record(signal.step, events, run[1:], block, (times, states, hits))
         if stop is not None:
             times, states = _append_node(times, states, stop.t, stop.state)
             break
-        times.append(t_next)
-        states.append(s_next)
-    states_arr = np.array(states)
-    forces = np.array([force_value(t, s) for t, s in zip(times, states_arr, strict=True)])
-    trajectory = Trajectory(t=np.array(times), states=states_arr, force=forces, label=label)
+    t_nodes, states_arr = np.array(times), np.array(states)
+    if signal.held is not None:
+        forces = signal.held(t_nodes)
+    else:
+        forces = np.array([signal.value(t, s) for t, s in zip(times, states_arr, strict=True)])
+    trajectory = Trajectory(t=t_nodes, states=states_arr, force=forces, label=label)
     return SimulationResult(trajectory=trajectory, events=tuple(hits))
+
+
+def _runs(grid: np.ndarray, signal: _Signal) -> list[np.ndarray]:
+    """The output grid cut into runs of at most :data:`RUN_STEPS` steps, each with its
+    first time, within which a piecewise-constant force does not change."""
+    cuts = {0, grid.size - 1}
+    if signal.held is not None:
+        held = signal.held(grid[:-1])
+        cuts.update(int(k) for k in np.flatnonzero(held[1:] != held[:-1]) + 1)
+    bounds = sorted(cuts)
+    return [
+        grid[k : min(k + RUN_STEPS, b) + 1]
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+        for k in range(a, b, RUN_STEPS)
+    ]
+
+
+def _advance(
+    model: CartPendulum, signal: _Signal, run: np.ndarray, s: np.ndarray
+) -> Iterator[np.ndarray]:
+    """States (4,) at ``run[1:]`` from ``s`` at ``run[0]``, each step integrated from the one
+    before: under a held force chained in one call, else (or when CVODES gives up within the
+    run) one at a time, so that a failure surfaces only after the steps before it."""
+    if signal.held is not None:
+        ends = _chain(model, float(signal.held(run[:1])[0]), run, s)
+        if ends is not None:
+            return iter(ends)
+    return _stepwise(signal.step, run, s)
+
+
+def _chain(model: CartPendulum, force: float, run: np.ndarray, s: np.ndarray) -> np.ndarray | None:
+    """The steps of :func:`_advance` under a constant force in one CasADi call, remembered
+    for :func:`integrate_intervals`; None when CVODES gave up."""
+    h = np.diff(run)
+    forces = np.full(h.size, force)
+    try:
+        out = _chained(model, h.size)(x0=s, p=np.vstack([forces, h]))
+    except RuntimeError:
+        return None
+    ends = np.asarray(out["xf"]).T
+    inputs = np.column_stack([np.vstack([s, ends[:-1]]), forces, h])
+    _remember(model, [row.tobytes() for row in inputs], ends)
+    return ends
+
+
+def _stepwise(step: Stepper, run: np.ndarray, s: np.ndarray) -> Iterator[np.ndarray]:
+    for t, t_next in zip(run[:-1], run[1:], strict=True):
+        s = step(t, s, t_next - t)
+        yield s
+
+
+def _record(
+    step: Stepper,
+    events: Sequence[Event],
+    run_times: np.ndarray,
+    block: Iterator[np.ndarray],
+    into: tuple[list, list, list],
+) -> EventHit | None:
+    """Append the run's nodes and the events crossed on the way to ``into`` (times, states,
+    hits), up to the first terminal event, which is returned (its node is not appended)."""
+    times, states, hits = into
+    for t_next, s_next in zip(run_times, block, strict=True):
+        found = _events_in_step(step, events, times[-1], states[-1], t_next, s_next)
+        hits.extend(found)
+        stop = next((hit for hit in found if hit.terminal), None)
+        if stop is not None:
+            return stop
+        times.append(float(t_next))
+        states.append(s_next)
+    return None
 
 
 def _output_grid(t0: float, t_end: float, dt_out: float, jumps: np.ndarray) -> np.ndarray:

@@ -211,8 +211,25 @@ def test_dense_sampler_is_exact_between_nodes(
         integrate_interval(model, trajectory.states[i], trajectory.force[i], t - trajectory.t[i])
         for i, t in zip(k, times, strict=True)
     ]
-    assert trajectory.state_at(times) == pytest.approx(np.array(expected), abs=1e-12)
+    # one run per phase, drift-corrected, against a restart at the node (both rtol 1e-13)
+    assert trajectory.state_at(times) == pytest.approx(np.array(expected), abs=1e-11)
     assert trajectory.state_at(trajectory.t) == pytest.approx(trajectory.states, abs=0)
+
+
+def test_dense_sampler_runs_once_per_swing(
+    monkeypatch: pytest.MonkeyPatch, solution: AnalyticSolution
+) -> None:
+    """Thousands of times in the raise and the lowering cost one CVODES run per phase."""
+    import cartpend_ocp.analytic as analytic
+
+    calls = []
+    real = analytic.integrate_grid
+    monkeypatch.setattr(analytic, "integrate_grid", lambda *a: calls.append(1) or real(*a))
+    trajectory = solution.trajectory
+    times = np.linspace(trajectory.t[0], trajectory.t[-1], 3001)
+    states = trajectory.state_at(times[::-1])[::-1]  # any order, repeats allowed
+    assert len(calls) == 2
+    assert np.array_equal(states, trajectory.state_at(times))
 
 
 def test_default_raise_sweeps_through_the_post(
@@ -282,3 +299,13 @@ def test_friction_lands_short_of_rest(default_scenario: Scenario) -> None:
     raise_end = solution.trajectory.state_at(solution.phase("raise").end)[0]
     assert abs(raise_end[3]) < 1e-9  # the switch is still at rest in theta
     assert abs(raise_end[1] - solution.target_angle) > 1e-3  # but friction made it fall short
+
+
+def test_solutions_are_kept_and_shared_read_only(default_scenario: Scenario) -> None:
+    first = analytic_trajectory(default_scenario)
+    assert analytic_trajectory(scenario_with(default_scenario, ocp__intervals=7)) is first
+    with pytest.raises(ValueError, match="read-only"):
+        first.trajectory.states[0, 0] = 1.0
+    wider = analytic_trajectory(scenario_with(default_scenario, limits__force=99.0))
+    assert wider is not first and wider.figures.within_force_limit
+    assert np.array_equal(wider.trajectory.states, first.trajectory.states)

@@ -6,9 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cartpend_ocp import simulate as simulate_module
 from cartpend_ocp.model import CartPendulum
 from cartpend_ocp.simulate import (
     Event,
+    integrate_grid,
     integrate_interval,
     integrate_intervals,
     simulate,
@@ -110,3 +112,50 @@ def test_force_laws_symbolic_and_numpy_agree(model: CartPendulum) -> None:
     const = simulate(model, SWINGING, 1.5, 0.6, dt_out=0.05).trajectory
     law = simulate(model, SWINGING, lambda t, s: 1.5, 0.6, dt_out=0.05).trajectory
     assert law.states == pytest.approx(const.states, abs=1e-12)
+
+
+def test_chained_steps_are_the_step_by_step_ones_bit_for_bit(model: CartPendulum) -> None:
+    """simulate chains its steps in one CasADi call; each still restarts at its node."""
+    run = simulate(model, SWINGING, 2.5, 1.3, dt_out=0.01).trajectory
+    assert run.t.size == 131  # three runs of RUN_STEPS steps and a short one
+    state = SWINGING
+    for k in range(run.t.size - 1):
+        state = integrate_interval(model, state, 2.5, run.t[k + 1] - run.t[k])
+        assert np.array_equal(run.states[k + 1], state)
+
+
+def test_a_failing_chain_is_stepped_one_by_one(
+    model: CartPendulum, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    chained = simulate(model, SWINGING, 2.5, 0.5, dt_out=0.01)
+
+    def gives_up(**inputs):
+        raise RuntimeError("CVODES gave up")
+
+    monkeypatch.setattr(simulate_module, "_chained", lambda model, steps: gives_up)
+    stepped = simulate(model, SWINGING, 2.5, 0.5, dt_out=0.01)
+    assert np.array_equal(stepped.trajectory.states, chained.trajectory.states)
+
+
+def test_remembered_intervals_are_what_a_new_integration_gives(model: CartPendulum) -> None:
+    run = simulate(model, SWINGING, -1.5, 0.7, dt_out=0.01).trajectory
+    s0, force, h = run.states[:-1], run.force[:-1], np.diff(run.t)
+    remembered = integrate_intervals(model, s0, force, h)
+    assert np.array_equal(remembered, run.states[1:])  # each end is the next node
+    simulate_module.forget()
+    assert np.array_equal(integrate_intervals(model, s0, force, h), remembered)
+    moved = s0.copy()
+    moved[3, 0] += 1e-3  # another start: integrated, not remembered
+    again = integrate_intervals(model, moved, force, h)
+    assert not np.array_equal(again[3], remembered[3])
+    assert again[3] == pytest.approx(integrate_interval(model, moved[3], force[3], h[3]), abs=0)
+
+
+def test_grid_agrees_with_integration_interval_by_interval(model: CartPendulum) -> None:
+    times = np.concatenate([[0.2], 0.2 + np.sort(np.random.default_rng(3).uniform(0, 0.9, 40))])
+    grid = integrate_grid(model, SWINGING, 3.0, times)
+    one_by_one = integrate_intervals(
+        model, np.repeat(SWINGING[None, :], 40, axis=0), 3.0, times[1:] - times[0]
+    )
+    assert grid.shape == (40, 4)
+    assert np.max(np.abs(grid - one_by_one)) < 1e-10
