@@ -35,6 +35,7 @@ import json
 import os
 import pickle
 import secrets
+import select
 import shutil
 import sys
 import tempfile
@@ -422,12 +423,26 @@ def _run_local(
             for slot in slots:
                 if slot.job is not None and (outcome := slot.finish(out)) is not None:
                     report(outcome)
-            if any(slot.job for slot in slots):
-                time.sleep(0.02)
+            _await_reply([slot.job[1] for slot in slots if slot.job is not None])
         graceful = True
     finally:
         for slot in slots:
             slot.stop(graceful)
+
+
+POLL = 0.02
+"""Longest wait [s] between two looks at the running jobs (timeouts, dead workers)."""
+
+
+def _await_reply(jobs: list[IsolatedRun]) -> None:
+    """Wait until a job's worker writes (a reply, or its end: EOF), at most :data:`POLL` s."""
+    if not jobs:
+        return
+    pipes = [job.process.stdout for job in jobs if job.process and not job.process.stdout.closed]
+    if pipes:
+        select.select(pipes, [], [], POLL)
+    else:
+        time.sleep(POLL)
 
 
 def _settle(run: Run, job: IsolatedRun, out: Path) -> Outcome:
