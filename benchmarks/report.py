@@ -25,9 +25,12 @@ NOTES = """How it is measured:
   collocation point, no expansion), run in this process; it is slower here than the Opti row
   of FINDINGS.md, so the speed-up over the best peer there (SX `nlpsol`, 0.47 s) is smaller.
 - Build and solve against N run in a fresh process per N, so peak memory is that run's own.
-- Throughput uses persistent worker processes (multiprocessing); `cartpend-ocp batch`'s own
-  throughput, with its worker processes reused per structure or one per run, is measured
-  separately through `run_batch`.
+- Throughput uses persistent worker processes (multiprocessing), rebuilding the solver per
+  run, reusing it, or reusing it with each run warm-started from its neighbour in the sweep;
+  `cartpend-ocp batch`'s own throughput (a process per run, worker processes reused per
+  structure, and those with `--warm-start neighbour`) is measured separately through
+  `run_batch`. The issue's 4x target is checked for both reuse alone and reuse with the
+  neighbour warm start, in wall time (with each run's verification) and in build + solve.
 """
 
 
@@ -182,57 +185,98 @@ def warm_table(items: list[dict[str, Any]]) -> str:
     return _table(header, body)
 
 
+MODE_NAMES = {
+    "rebuild": "rebuilding per run",
+    "reuse": "solver reuse only",
+    "neighbour": "reuse + neighbour warm start",
+}
+BATCH_MODE_NAMES = {
+    "rebuild": "a process per run",
+    "reuse": "workers reused per structure",
+    "neighbour": "reused + --warm-start neighbour",
+}
+
+
+def _mode(row: dict[str, Any]) -> str:
+    """A throughput row's mode (older results: only ``reuse``)."""
+    return row.get("mode") or ("reuse" if row["reuse"] else "rebuild")
+
+
+def _speed_up(rows: list[dict[str, Any]], row: dict[str, Any], key: str) -> str:
+    """``row``'s gain over rebuilding per run with as many workers: runs/s, or ``key`` sums."""
+    same = [x for x in rows if x["workers"] == row["workers"]]
+    base = next((x for x in same if _mode(x) == "rebuild"), None)
+    if base is None:
+        return ""
+    wall = row["runs_per_second"] / base["runs_per_second"]
+    nlp = base[key] / row[key] if row.get(key) else float("nan")
+    return f"{wall:.2f}x / {nlp:.2f}x"
+
+
 def throughput_table(rows: list[dict[str, Any]]) -> str:
-    """Runs per second by workers and reuse."""
+    """Runs per second by workers and mode, and the gain over rebuilding per run."""
     body = [
         [
             row["case"],
             row["intervals"],
             row["runs"],
             row["workers"],
-            "yes" if row["reuse"] else "no (rebuild per run)",
+            MODE_NAMES[_mode(row)],
             f"{row['seconds']:.2f}",
             f"{row['runs_per_second']:.1f}",
             f"{row['nlp_seconds']:.2f}",
+            f"{row.get('median_iterations', float('nan')):g}",
+            f"{row.get('neighbour_starts', 0)}",
+            _speed_up(rows, row, "nlp_seconds"),
             f"{row['solved']}/{row['runs']}",
         ]
         for row in rows
     ]
-    header = ["case", "N", "runs", "workers", "solver reuse", "wall s", "runs/s"]
-    header += ["build + solve s (sum over runs)", "solved"]
+    header = ["case", "N", "runs", "workers", "solver", "wall s", "runs/s"]
+    header += ["build + solve s (sum over runs)", "iter (median)", "neighbour starts"]
+    header += ["vs rebuild: wall / build + solve", "solved"]
     note = (
         "Each run: guess, solve and the independent verification (CVODES per interval), "
-        "in persistent worker processes (multiprocessing, spawn), timed after start-up.\n"
+        "in persistent worker processes (multiprocessing, spawn), timed after start-up; one "
+        "Ipopt attempt per run. *Neighbour warm start*: the sweep cut in order into chains of "
+        "`cartpend_ocp.batch.CHAIN_LENGTH` runs, a chain solved in order by one worker, each "
+        "run from the previous solved run's primal-dual point (the first of a chain, or one "
+        "whose neighbour start is not verified, from its own warm start). With 2 workers on "
+        "this shared 2-core machine the build + solve sums grow with the contention.\n"
     )
     return _table(header, body) + "\n" + note
 
 
 def batch_table(rows: list[dict[str, Any]]) -> str:
-    """``run_batch`` runs per second by workers and worker reuse, and the speed-up."""
-    rate = {(x["workers"], x["reuse"]): x["runs_per_second"] for x in rows}
+    """``run_batch`` runs per second by workers and mode, and the gain over a process per run."""
     body = [
         [
             row["case"],
             row["intervals"],
             row["runs"],
             row["workers"],
-            "yes (grouped by structure)" if row["reuse"] else "no (a process per run)",
+            BATCH_MODE_NAMES[_mode(row)],
             row["processes"],
             f"{row['seconds']:.1f}",
             f"{row['runs_per_second']:.2f}",
-            f"{rate[row['workers'], True] / rate[row['workers'], False]:.2f}x",
+            _speed_up(rows, row, "nlp_seconds"),
             f"{1000 * row['run_seconds']:.0f}",
             f"{row['nlp_seconds']:.2f}",
+            f"{row.get('median_iterations', float('nan')):g}",
+            f"{row.get('neighbour_starts', 0)}",
             f"{row['solved']}/{row['runs']}",
         ]
         for row in rows
     ]
-    header = ["case", "N", "runs", "workers", "worker reuse", "processes", "wall s", "runs/s"]
-    header += ["reuse speed-up", "run ms (median)", "build + solve s (sum)", "solved"]
+    header = ["case", "N", "runs", "workers", "workers and starts", "processes", "wall s"]
+    header += ["runs/s", "vs a process per run: wall / build + solve", "run ms (median)"]
+    header += ["build + solve s (sum)", "iter (median)", "neighbour starts", "solved"]
     note = (
         "The real `run_batch` of `cartpend-ocp batch` (no plots): every run writes its run "
         "directory (analytic trajectory, solve with the default continuation, verification, "
-        "comparison, files); `seconds` includes starting the worker processes.\n"
+        "comparison, files); `seconds` includes starting the worker processes. The wall time "
+        "of a run is mostly its post-processing (analytic comparison, verification), not its "
+        "build and solve.\n"
     )
     return _table(header, body) + "\n" + note
 
@@ -276,6 +320,8 @@ def _target_checks(r: dict[str, Any]):
     yield from _course_checks(r)
     yield from _scaling_checks(r)
     yield from _throughput_checks(r["throughput"])
+    if r.get("batch"):
+        yield from _throughput_checks(r["batch"], "cartpend-ocp batch: ", MODES_OF_BATCH)
 
 
 def _course_checks(r: dict[str, Any]):
@@ -330,16 +376,28 @@ def _per_iteration(row: dict[str, Any]) -> float:
     return _median(row["solve_seconds"]) / max(row["iterations"], 1)
 
 
-def _throughput_checks(rows: list[dict[str, Any]]):
-    def rate(workers: int, reuse: bool) -> float:
-        return next(
-            x["runs_per_second"] for x in rows if x["workers"] == workers and x["reuse"] is reuse
-        )
+MODES_OF_BATCH = {
+    "rebuild": "a process per run",
+    "reuse": "worker reuse only",
+    "neighbour": "worker reuse + --warm-start neighbour",
+}
 
-    reuse_gain = rate(1, True) / rate(1, False)
-    runs = rows[0]["runs"]
-    nlp = {x["reuse"]: x["nlp_seconds"] for x in rows if x["workers"] == 1}
-    text = f"{reuse_gain:.2f}x per run; {nlp[False] / nlp[True]:.2f}x in build + solve alone"
-    yield f"sweep ({runs} runs) with reuse >= 4x faster than rebuilding", reuse_gain >= 4, text
-    parallel = rate(2, True) / rate(1, True)
-    yield "2 workers >= 1.7x the throughput of 1", parallel >= 1.7, f"{parallel:.2f}x"
+
+def _throughput_checks(rows: list[dict[str, Any]], prefix: str = "", names=MODE_NAMES):
+    def row(workers: int, mode: str) -> dict[str, Any] | None:
+        return next((x for x in rows if x["workers"] == workers and _mode(x) == mode), None)
+
+    base, runs = row(1, "rebuild"), rows[0]["runs"]
+    for mode in ("reuse", "neighbour"):
+        other = row(1, mode)
+        if base is None or other is None:
+            continue
+        gain = other["runs_per_second"] / base["runs_per_second"]
+        nlp = base["nlp_seconds"] / other["nlp_seconds"]
+        text = f"{gain:.2f}x per run (wall); {nlp:.2f}x in build + solve alone"
+        name = f"{prefix}sweep ({runs} runs), {names[mode]}, >= 4x faster than {names['rebuild']}"
+        yield name, gain >= 4, text
+    one, two = row(1, "reuse"), row(2, "reuse")
+    if one and two:
+        parallel = two["runs_per_second"] / one["runs_per_second"]
+        yield f"{prefix}2 workers >= 1.7x the throughput of 1", parallel >= 1.7, f"{parallel:.2f}x"

@@ -3,10 +3,11 @@
 Measures in one run on one machine: build and solve time against N for Kelly's swing-up and the
 default obstacle course, the plain Opti/MX baseline and the speed-up over it, the JIT path,
 warm starts (analytic, straight line, neighbouring solution, mesh continuation), the
-throughput of a one-structure sweep with 1 and 2 workers with and without solver reuse,
-``cartpend-ocp batch``'s own throughput (run_batch, worker processes reused per structure or
-one per run), and the least solve time reaching a verified interval defect below 1e-6 per
-collocation degree.
+throughput of a one-structure sweep with 1 and 2 workers rebuilding the solver per run, reusing
+it, and reusing it with each run warm-started from its neighbour in the sweep,
+``cartpend-ocp batch``'s own throughput (run_batch: a process per run, worker processes reused
+per structure, and those with ``--warm-start neighbour``), and the least solve time reaching a
+verified interval defect below 1e-6 per collocation degree.
 Writes ``results.json`` and ``results.md`` (default: beside this file).
 """
 
@@ -32,7 +33,7 @@ PLANS = {
         "warm_cases": ["kelly", "course"],
         "sweep_runs": 100,
         "sweep_intervals": 50,
-        "batch_runs": 50,
+        "batch_runs": 100,
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
     },
@@ -85,13 +86,13 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
             suites.warm_starts(case, 100, plan["repeats"]) for case in plan["warm_cases"]
         ],
         "throughput": lambda: [
-            suites.throughput("kelly", plan["sweep_runs"], plan["sweep_intervals"], w, reuse)
-            for reuse in (True, False)
+            suites.throughput("kelly", plan["sweep_runs"], plan["sweep_intervals"], w, mode)
+            for mode in suites.MODES
             for w in (1, 2)
         ],
         "batch": lambda: [
-            suites.batch_throughput("kelly", plan["batch_runs"], plan["sweep_intervals"], w, reuse)
-            for reuse in (True, False)
+            suites.batch_throughput("kelly", plan["batch_runs"], plan["sweep_intervals"], w, mode)
+            for mode in suites.MODES
             for w in (1, 2)
         ],
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),

@@ -124,23 +124,41 @@ def _mesh_continuation(base, intervals: int) -> dict[str, Any]:
 
 
 # --- batch throughput -----------------------------------------------------------------------
-def throughput(case: str, runs: int, intervals: int, workers: int, reuse: bool) -> dict[str, Any]:
-    """Runs per second of a one-structure sweep on ``workers`` processes."""
+MODES = ("rebuild", "reuse", "neighbour")
+"""How a sweep's runs are solved: ``rebuild`` the solver per run; ``reuse`` the built solver
+of the structure (each run from its own warm start); ``neighbour``: reuse, and each run
+warm-started from the last solved run of its chain of ``CHAIN_LENGTH`` (as
+``cartpend-ocp batch --warm-start neighbour``)."""
+
+
+def throughput(case: str, runs: int, intervals: int, workers: int, mode: str) -> dict[str, Any]:
+    """Runs per second of a one-structure sweep on ``workers`` processes, solved as ``mode``.
+
+    Each task of the pool is a chain of runs solved in order (:func:`_sweep_chain`): with
+    ``neighbour`` the chains of ``cartpend-ocp batch`` (:func:`neighbour_chains`, fixed by
+    the sweep), else one run each."""
     import multiprocessing
 
+    from cartpend_ocp.batch import CHAIN_LENGTH
+
     scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
+    length = CHAIN_LENGTH if mode == "neighbour" else 1
+    chains = [scenarios[i : i + length] for i in range(0, len(scenarios), length)]
     context = multiprocessing.get_context("spawn")
     with context.Pool(workers, initializer=_warm_up) as pool:
         pool.map(_sleep, [0.2] * workers)  # every worker started and imported
         begin = time.perf_counter()
-        results = pool.map(_sweep_run, [(s, reuse) for s in scenarios], chunksize=1)
+        done = pool.map(_sweep_chain, [(c, mode) for c in chains], chunksize=1)
         wall = time.perf_counter() - begin
-    solved = sum(r["status"] == "solved" for r in results)
+    results = [r for chain in done for r in chain]
     return {
-        **_throughput(case, intervals, runs, workers, reuse, wall),
-        "solved": solved,
+        **_throughput(case, intervals, runs, workers, mode, wall),
+        "solved": sum(r["status"] == "solved" for r in results),
+        "neighbour_starts": sum(r["warm_start"] == "neighbour" for r in results),
         "median_iterations": float(np.median([r["iterations"] for r in results])),
+        "mean_iterations": float(np.mean([r["iterations"] for r in results])),
         "nlp_seconds": float(sum(r["nlp_seconds"] for r in results)),
+        "objectives": [r["objective"] for r in results],
     }
 
 
@@ -152,20 +170,43 @@ def _sleep(seconds: float) -> None:
     time.sleep(seconds)
 
 
-def _sweep_run(item) -> dict[str, Any]:
-    scenario_, reuse = item
-    if not reuse:
-        DEFAULT_CACHE.clear()
-    solution = solve_scenario(scenario_, continuation=False)
-    nlp = solution.build_seconds + solution.solve_seconds
-    return {"status": solution.status, "iterations": solution.iterations, "nlp_seconds": nlp}
+def _sweep_chain(item) -> list[dict[str, Any]]:
+    """Solve a chain of scenarios in order: one Ipopt attempt each (``continuation=False``),
+    with ``neighbour`` from the last solved run's primal-dual point when there is one (the
+    scenario's own warm start if that is not verified)."""
+    chain, mode = item
+    out, previous = [], None
+    for scenario_ in chain:
+        if mode == "rebuild":
+            DEFAULT_CACHE.clear()
+        solution, nlp = None, 0.0
+        if previous is not None:
+            problem = DEFAULT_CACHE.problem(Structure.of(scenario_))
+            solution = solve_problem(problem, scenario_, None, iterate=previous)
+            nlp = solution.build_seconds + solution.solve_seconds
+        if solution is None or not solution.solved:
+            solution = solve_scenario(scenario_, continuation=False)
+            nlp += solution.build_seconds + solution.solve_seconds
+        if mode == "neighbour" and solution.solved:
+            previous = solution.iterate
+        out.append(
+            {
+                "status": solution.status,
+                "warm_start": solution.warm_start,
+                "iterations": solution.iterations,
+                "nlp_seconds": nlp,
+                "objective": solution.objective,
+            }
+        )
+    return out
 
 
 def batch_throughput(
-    case: str, runs: int, intervals: int, workers: int, reuse: bool
+    case: str, runs: int, intervals: int, workers: int, mode: str
 ) -> dict[str, Any]:
     """Runs per second of ``cartpend-ocp batch``'s own :func:`run_batch` on a one-structure
-    sweep (no plots): worker processes reused per structure, or a fresh process per run."""
+    sweep (no plots): ``rebuild`` a fresh process per run; ``reuse`` worker processes reused
+    per structure; ``neighbour`` that and ``warm_start="neighbour"`` (chains of the sweep)."""
     import tempfile
     from pathlib import Path
 
@@ -173,16 +214,22 @@ def batch_throughput(
 
     scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
     named = [s.model_copy(update={"name": f"{case}-{i:03d}"}) for i, s in enumerate(scenarios)]
+    start = "neighbour" if mode == "neighbour" else "own"
     with tempfile.TemporaryDirectory() as out:
         begin = time.perf_counter()
-        result = run_batch(named, Path(out), workers, plots=False, reuse_workers=reuse)
+        result = run_batch(
+            named, Path(out), workers, plots=False, reuse_workers=mode != "rebuild",
+            warm_start=start,
+        )  # fmt: skip
         wall = time.perf_counter() - begin
     summaries = [o.summary for o in result.outcomes]
     return {
-        **_throughput(case, intervals, runs, workers, reuse, wall),
+        **_throughput(case, intervals, runs, workers, mode, wall),
         "solved": result.count("solved"),
+        "neighbour_starts": sum(s.get("warm_start") == "neighbour" for s in summaries),
         "processes": len({s["run"]["pid"] for s in summaries}),
         "run_seconds": float(np.median([s["run"]["seconds"] for s in summaries])),
+        "median_iterations": float(np.median([s["iterations"] for s in summaries])),
         "nlp_seconds": float(sum(s["build_seconds"] + s["solve_seconds"] for s in summaries)),
     }
 
@@ -205,14 +252,15 @@ def accuracy(degrees: list[int], meshes: list[int], target: float = 1e-6) -> lis
     return rows
 
 
-def _throughput(case: str, intervals: int, runs: int, workers: int, reuse: bool, wall: float):
+def _throughput(case: str, intervals: int, runs: int, workers: int, mode: str, wall: float):
     """The fields every throughput record shares; ``wall`` [s] for all ``runs``."""
     return {
         "case": case,
         "intervals": intervals,
         "runs": runs,
         "workers": workers,
-        "reuse": reuse,
+        "mode": mode,
+        "reuse": mode != "rebuild",
         "seconds": wall,
         "runs_per_second": runs / wall,
     }

@@ -25,12 +25,13 @@ def test_quick_benchmark_writes_results(tmp_path):
     for row in results["kelly"]:
         assert row["iterations"] > 0 and row["solve_seconds"]["median"] > 0
         assert 0 < row["function_share"] < 1 and row["peak_rss_mib"] > 0
-    assert {(t["workers"], t["reuse"]) for t in results["throughput"]} == {
-        (1, True),
-        (2, True),
-        (1, False),
-        (2, False),
-    }
+    modes = {(w, m) for w in (1, 2) for m in ("rebuild", "reuse", "neighbour")}
+    for section in ("throughput", "batch"):
+        assert {(t["workers"], t["mode"]) for t in results[section]} == modes, section
+        assert all(t["solved"] == t["runs"] for t in results[section]), section
+    chained = [t for t in results["throughput"] if t["mode"] == "neighbour"]
+    assert all(t["neighbour_starts"] > 0 for t in chained)
+    assert all(t["median_iterations"] < 13 for t in chained)
     report = (tmp_path / "results.md").read_text()
     for heading in ("## Headline", "## Targets", "## Warm starts", "## Batch throughput"):
         assert heading in report
