@@ -8,7 +8,7 @@ from typing import Any
 from suites import fitted_exponent
 
 NOTE = (
-    "Measured on a shared 2-core machine while other engineers ran test suites on it: "
+    "Measured on a shared 2-core machine (other sessions may load it): "
     "absolute times are noisy (load average at the start: {load}); ratios come from the same "
     "run. Times are medians of the repeats with min-max in brackets."
 )
@@ -34,6 +34,20 @@ NOTES = """How it is measured:
 """
 
 
+COURSE_NOTE = """Why the course's iteration count grows with N (measured, not fixed): the interval
+where the cart passes the box moves across the mesh by a few intervals per iteration (at N = 400
+from interval 185 to 280 and back to 245, the last stretch at ~0.14 intervals per iteration
+for ~250 iterations), and the steps are cut by the box's separating-line rows of the intervals
+at the crossing. The free final time is not the cause: with T fixed at its optimum the counts
+are 49, 53, 259, 250 at N = 50, 100, 200, 400. No Ipopt option tried (perturbation factors,
+alpha_for_y, mu_init, barrier_tol_factor, scaling, multiplier initialisation...) and no other
+start (the converged N = 50 solution: 40 iterations at N = 100, 189 at 200, 381 at 400) removes
+the growth. A dual (OBCA-style) form of the box's line (four multipliers >= 0 as bounds, no
+free offset, no corner rows) takes 67 / 105 / 252 iterations at N = 100 / 200 / 400 instead of
+76 / 180 / 321, but reaches a worse optimum at N = 100 (29.37 instead of 28.02): not adopted.
+"""
+
+
 def markdown(r: dict[str, Any]) -> str:
     """The whole report."""
     load = ", ".join(f"{x:.2f}" for x in r["machine"]["load_average"])
@@ -50,6 +64,7 @@ def markdown(r: dict[str, Any]) -> str:
         "## Build and solve against N\n",
         scaling_table(r["kelly"] + r["course"]),
         exponents(r),
+        COURSE_NOTE,
         "## Warm starts\n",
         warm_table(r["warm_starts"]),
         "## Batch throughput\n",
