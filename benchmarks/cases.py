@@ -20,8 +20,7 @@ TIMING = {"print_timing_statistics": "yes"}
 def scenario(case: str, **ocp: Any) -> Scenario:
     """The case's scenario with ``ocp`` keys replaced and Ipopt's timing statistics on."""
     base = load_scenario(CONFIGS / CASES[case])
-    solver = base.solver.model_copy(update={"ipopt": {**base.solver.ipopt, **TIMING}})
-    return base.model_copy(update={"ocp": base.ocp.model_copy(update=ocp), "solver": solver})
+    return base.with_changes(ocp=ocp, solver={"ipopt": {**base.solver.ipopt, **TIMING}})
 
 
 def with_model(base: Scenario, **model: Any) -> Scenario:

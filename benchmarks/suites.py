@@ -111,9 +111,7 @@ def _from_neighbour(case, base, source, repeats: int) -> dict[str, Any]:
 
 def _mesh_continuation(base, intervals: int) -> dict[str, Any]:
     """Solve on N/4 intervals from the scenario's own warm start, then on N from that."""
-    coarse_scenario = base.model_copy(
-        update={"ocp": base.ocp.model_copy(update={"intervals": max(intervals // 4, 5)})}
-    )
+    coarse_scenario = base.with_changes(ocp={"intervals": max(intervals // 4, 5)})
     begin = time.perf_counter()
     coarse = solve_scenario(coarse_scenario, continuation=False)
     if coarse.trajectory is None:

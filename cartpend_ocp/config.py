@@ -384,6 +384,16 @@ class Scenario(_Strict):
             raise ValueError("; ".join(problems))
         return self
 
+    def with_changes(self, **sections: dict[str, Any]) -> Scenario:
+        """A copy with some settings of some sections changed, e.g.
+        ``scenario.with_changes(ocp={"intervals": 50}, solver={"max_iter": 100})``.
+
+        For the package's own derived scenarios (coarser meshes, other solver settings): the
+        values are taken as given, not validated again.
+        """
+        update = {name: getattr(self, name).model_copy(update=c) for name, c in sections.items()}
+        return self.model_copy(update=update)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping for ``config.yaml`` (re-parsing it gives the same scenario)."""
         return self.model_dump(mode="json", exclude_none=False)

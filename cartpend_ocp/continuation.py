@@ -84,8 +84,7 @@ class Clock:
         if cap < 0.5:
             return None
         ipopt = {**scenario.solver.ipopt, "max_wall_time": round(cap, 1)}
-        solver = scenario.solver.model_copy(update={"ipopt": ipopt})
-        return scenario.model_copy(update={"solver": solver})
+        return scenario.with_changes(solver={"ipopt": ipopt})
 
 
 @dataclass
@@ -180,8 +179,7 @@ def _from_neighbour(run: Run, neighbour: Iterate) -> Solution | None:
 def _fewer_iterations(scenario: Scenario, most: int) -> Scenario:
     if scenario.solver.max_iter <= most:
         return scenario
-    solver = scenario.solver.model_copy(update={"max_iter": most})
-    return scenario.model_copy(update={"solver": solver})
+    return scenario.with_changes(solver={"max_iter": most})
 
 
 def _label(guess: Trajectory | str) -> str:
@@ -270,9 +268,7 @@ def _coarse_to_fine(run: Run) -> Solution | None:
     intervals = max(COARSE_MIN, ocp.intervals // COARSE_FACTOR)
     if intervals >= ocp.intervals:
         return None
-    coarse = run.scenario.model_copy(
-        update={"ocp": ocp.model_copy(update={"intervals": intervals})}
-    )
+    coarse = run.scenario.with_changes(ocp={"intervals": intervals})
     problem = DEFAULT_CACHE.problem(Structure.of(coarse))
     for name in GUESS_NAMES:
         capped = run.clock.capped(coarse)

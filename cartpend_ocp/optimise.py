@@ -178,8 +178,7 @@ def check_feasibility(scenario: Scenario, **options: Any) -> Solution:
 def feasibility_scenario(scenario: Scenario) -> Scenario:
     """``scenario`` with both objective weights zero."""
     objective = scenario.ocp.objective.model_copy(update={"effort": 0.0, "time": 0.0})
-    ocp = scenario.ocp.model_copy(update={"objective": objective})
-    return scenario.model_copy(update={"ocp": ocp})
+    return scenario.with_changes(ocp={"objective": objective})
 
 
 def solve_problem(

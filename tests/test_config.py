@@ -59,6 +59,16 @@ def test_resolved_yaml_round_trips():
     assert again.to_dict() == scenario.to_dict()
 
 
+def test_with_changes_replaces_only_the_named_settings():
+    scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
+    changed = scenario.with_changes(ocp={"intervals": 20}, solver={"max_iter": 7})
+    assert (changed.ocp.intervals, changed.solver.max_iter) == (20, 7)
+    assert changed.ocp.degree == scenario.ocp.degree
+    assert changed.solver.tol == scenario.solver.tol
+    assert changed.model == scenario.model and changed.obstacles == scenario.obstacles
+    assert (scenario.ocp.intervals, scenario.solver.max_iter) == (100, 3000)  # left as it was
+
+
 def test_a_number_fixes_the_duration():
     duration = parse_scenario(changed("task.duration", 2.5)).task.duration
     assert (duration.min, duration.max, duration.fixed) == (2.5, 2.5, True)

@@ -21,8 +21,7 @@ constant per interval, the value an independent Hermite-Simpson transcription co
 
 
 def _with_mesh(scenario, intervals, degree=3):
-    ocp = scenario.ocp.model_copy(update={"intervals": intervals, "degree": degree})
-    return scenario.model_copy(update={"ocp": ocp})
+    return scenario.with_changes(ocp={"intervals": intervals, "degree": degree})
 
 
 @pytest.fixture(scope="module")
@@ -62,9 +61,7 @@ def test_defect_falls_at_the_order_of_radau(kelly_solutions):
 
 
 def test_legendre_agrees_with_radau_on_kelly(kelly):
-    legendre = kelly.model_copy(
-        update={"ocp": kelly.ocp.model_copy(update={"intervals": 50, "collocation": "legendre"})}
-    )
+    legendre = kelly.with_changes(ocp={"intervals": 50, "collocation": "legendre"})
     solution = solve_scenario(legendre, guess="linear")
     assert solution.status == "solved", solution.message
     assert solution.objective == pytest.approx(59.13, abs=0.02)

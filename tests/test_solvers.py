@@ -22,7 +22,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def _with(scenario, **ocp):
-    return scenario.model_copy(update={"ocp": scenario.ocp.model_copy(update=ocp)})
+    return scenario.with_changes(ocp=ocp)
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def test_a_process_leaves_no_ipopt_log_behind(tmp_path):
         "from cartpend_ocp.config import load_scenario\n"
         "from cartpend_ocp.optimise import solve_scenario\n"
         f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"
-        "s = s.model_copy(update={'ocp': s.ocp.model_copy(update={'intervals': 20})})\n"
+        "s = s.with_changes(ocp={'intervals': 20})\n"
         "solution = solve_scenario(s, guess='linear', continuation=False)\n"
         "assert 'EXIT' in solution.log\n"
     )

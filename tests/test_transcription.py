@@ -31,7 +31,7 @@ def test_lagrange_basis_reproduces_polynomials():
 
 def test_layout_and_bounds():
     scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
-    scenario = scenario.model_copy(update={"ocp": scenario.ocp.model_copy(update={"intervals": 5})})
+    scenario = scenario.with_changes(ocp={"intervals": 5})
     problem = CollocationProblem(Structure.of(scenario))
     bounds = problem.bounds(scenario)
     n = problem.nlp["x"].numel()
