@@ -12,7 +12,13 @@ from typing import Any
 from cartpend_ocp.config import Scenario, load_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-CASES = {"kelly": "kelly_swingup.yaml", "course": "obstacle_course.yaml"}
+CASES = {
+    "kelly": "kelly_swingup.yaml",
+    "course": "obstacle_course.yaml",
+    "course-dual": "obstacle_course.yaml",
+}
+CASE_OCP = {"course-dual": {"separation": "dual"}}
+"""``ocp`` keys a case sets on top of its file: the course with the dual form of its box."""
 TIMING = {"print_timing_statistics": "yes"}
 """Ipopt options added to every benchmark solve: Ipopt's own timing table in the log."""
 
@@ -20,17 +26,18 @@ TIMING = {"print_timing_statistics": "yes"}
 def scenario(case: str, **ocp: Any) -> Scenario:
     """The case's scenario with ``ocp`` keys replaced and Ipopt's timing statistics on."""
     base = load_scenario(CONFIGS / CASES[case])
-    return base.with_changes(ocp=ocp, solver={"ipopt": {**base.solver.ipopt, **TIMING}})
+    ipopt = {**base.solver.ipopt, **TIMING}
+    return base.with_changes(ocp={**CASE_OCP.get(case, {}), **ocp}, solver={"ipopt": ipopt})
 
 
 def with_model(base: Scenario, **model: Any) -> Scenario:
     """``base`` with model keys (masses, length...) replaced."""
-    return base.model_copy(update={"model": base.model.model_copy(update=model)})
+    return base.with_changes(model=model)
 
 
 def with_limits(base: Scenario, **limits: Any) -> Scenario:
     """``base`` with limit keys (rail, force) replaced."""
-    return base.model_copy(update={"limits": base.limits.model_copy(update=limits)})
+    return base.with_changes(limits=limits)
 
 
 def neighbour(case: str, base: Scenario) -> Scenario:

@@ -42,9 +42,10 @@ at the crossing. The free final time is not the cause: with T fixed at its optim
 are 49, 53, 259, 250 at N = 50, 100, 200, 400. No Ipopt option tried (perturbation factors,
 alpha_for_y, mu_init, barrier_tol_factor, scaling, multiplier initialisation...) and no other
 start (the converged N = 50 solution: 40 iterations at N = 100, 189 at 200, 381 at 400) removes
-the growth. A dual (OBCA-style) form of the box's line (four multipliers >= 0 as bounds, no
-free offset, no corner rows) takes 67 / 105 / 252 iterations at N = 100 / 200 / 400 instead of
-76 / 180 / 321, but reaches a worse optimum at N = 100 (29.37 instead of 28.02): not adopted.
+the growth. The dual (OBCA-style) form of the box's line, `ocp.separation: dual` (four face
+multipliers >= 0 as bounds, no free offset, no corner rows; rows `course-dual` above), takes
+fewer iterations at fine meshes but ends in other local optima (worse at N = 100: 29.37
+instead of 28.02), so it is an option, not the default.
 """
 
 
@@ -62,7 +63,7 @@ def markdown(r: dict[str, Any]) -> str:
         "## Targets\n",
         targets(r),
         "## Build and solve against N\n",
-        scaling_table(r["kelly"] + r["course"]),
+        scaling_table(r["kelly"] + r["course"] + r.get("course_dual", [])),
         exponents(r),
         COURSE_NOTE,
         "## Warm starts\n",
@@ -170,8 +171,8 @@ def scaling_table(rows: list[dict[str, Any]]) -> str:
 def exponents(r: dict[str, Any]) -> str:
     """Fitted exponents of time and memory in N over N >= 50."""
     lines = []
-    for case in ("kelly", "course"):
-        rows = r[case]
+    for case in ("kelly", "course", "course_dual"):
+        rows = r.get(case, [])
         fits = {k: fitted_exponent(rows, k) for k in ("build_seconds", "solve_seconds")}
         fits["peak_increase_mib"] = fitted_exponent(rows, "peak_increase_mib")
         text = ", ".join(f"{k}: {v:.2f}" for k, v in fits.items() if not math.isnan(v))

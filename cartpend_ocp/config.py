@@ -270,6 +270,11 @@ class OcpConfig(_Strict):
     objective: ObjectiveConfig = ObjectiveConfig()
     warm_start: Annotated[str, Field(strict=True, min_length=1)] = "analytic"
     """``analytic``, ``pumping``, ``linear``, or the path of a ``trajectory.csv``"""
+    separation: Literal["line", "dual"] = "line"
+    """how a box's clearance enters the NLP: ``line``, a separating line per interval (normal,
+    offset, the box's corners beyond it); ``dual``, four face multipliers >= 0 per interval
+    (fewer iterations on fine meshes, possibly another local optimum); circles always use a
+    line"""
     jit: StrictBool = False
     """compile the NLP functions to C (once per structure, cached on disk); off without a
     C compiler"""

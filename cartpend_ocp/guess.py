@@ -24,7 +24,12 @@ import numpy as np
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.trajectory import Trajectory
-from cartpend_ocp.transcription import CollocationProblem, Variables, separating_lines
+from cartpend_ocp.transcription import (
+    CollocationProblem,
+    Variables,
+    line_variables,
+    separating_lines,
+)
 
 GUESS_NAMES = ("analytic", "pumping", "linear")
 RAISED_WEIGHT = 20.0
@@ -188,4 +193,5 @@ def initial_variables(
     points = guess.state_at(t0 + hull.ravel()).reshape(*hull.shape, 4)
     shapes = scenario.obstacles.shapes()
     L = separating_lines(shapes, scenario.model.rod_length, points)
+    L = line_variables(problem.structure, L)
     return Variables(T, X, Xc, U, L)

@@ -43,6 +43,17 @@ hyperplane theorem gives a unit ``a`` achieving the margin. With ``c = 0`` the t
 ``a = 0, b = 0`` would pass, so the margin used is ``max(c, MIN_SEPARATION)``. The lines are
 initialised from the exact geometry of the warm start (:func:`separating_lines`).
 
+The dual form of a box (``ocp.separation: dual``)
+------------------------------------------------
+Write the box as ``{z : A z <= q}`` with ``A = (e_x, -e_x, e_y, -e_y)`` and
+``q = (x_max, -x_min, y_max, -y_min)``. Per interval the variables are four face multipliers
+``lam >= 0`` (simple bounds) instead of ``(a_x, a_y, b)``; the line is ``a = -A^T lam``,
+``b = -lam . q``, with the same ``a . a <= 1`` and rod rows as above and *no* corner rows: for
+``z`` in the box ``lam . (A z - q) <= 0``, so ``a . z - b >= 0`` holds by construction (the
+OBCA form of Zhang, Liniger and Borrelli). The guarantee is the same. On the default course
+it took 67 / 105 / 252 Ipopt iterations at N = 100 / 200 / 400 instead of 76 / 180 / 321, but
+reached another local optimum at N = 100 (29.37 instead of 28.02): an option, not the default.
+
 The rail is a bound on the nodes and collocation points and, with obstacles only, a linear
 constraint at the further hull points.
 
@@ -83,6 +94,7 @@ class Structure:
     collocation : ``"radau"`` or ``"legendre"``.
     obstacle_kinds : ``"box"`` or ``"circle"`` for each obstacle, in order.
     samples : evenly spaced hull points per interval (besides the collocation points).
+    separation : ``"line"`` or ``"dual"``: the clearance form of the boxes (module docstring).
     fractions : each interval's share of the horizon (``h_k = T fraction_k``), summing to 1;
         empty for the uniform mesh. A refined mesh (:mod:`cartpend_ocp.refine`) is a
         structure of its own; the uniform one is shared by every scenario of its size.
@@ -94,6 +106,7 @@ class Structure:
     obstacle_kinds: tuple[str, ...] = ()
     samples: int = 8
     fractions: tuple[float, ...] = ()
+    separation: str = "line"
 
     @property
     def mesh_fractions(self) -> np.ndarray:
@@ -107,7 +120,7 @@ class Structure:
         """The structure a scenario needs."""
         kinds = tuple(_kind(o) for o in scenario.obstacles.shapes())
         ocp = scenario.ocp
-        return cls(ocp.intervals, ocp.degree, ocp.collocation, kinds, samples)
+        return cls(ocp.intervals, ocp.degree, ocp.collocation, kinds, samples, (), ocp.separation)
 
     @property
     def tau(self) -> np.ndarray:
@@ -135,6 +148,16 @@ class Structure:
         if not self.obstacle_kinds:
             return np.zeros(0)
         return self.extra_tau[self.extra_tau < 1.0 - 1e-12]
+
+    def line_width(self, kind: str) -> int:
+        """Line variables per interval of an obstacle of ``kind``: ``(a_x, a_y, b)``, or the
+        four face multipliers of a box in the dual form."""
+        return 4 if kind == "box" and self.separation == "dual" else 3
+
+    @property
+    def line_rows(self) -> int:
+        """Line variables per interval, all obstacles."""
+        return sum(self.line_width(kind) for kind in self.obstacle_kinds)
 
     @property
     def hull_tau(self) -> np.ndarray:
@@ -170,7 +193,8 @@ class Variables:
     X : (4, N+1) node states.
     Xc : (4, N d) collocation states, interval by interval.
     U : (N,) force per interval [N].
-    L : (3 n_obstacles, N) separating lines ``(a_x, a_y, b)`` per obstacle and interval.
+    L : (line rows, N) per obstacle and interval its separating line ``(a_x, a_y, b)``, or for
+        a box in the dual form its four face multipliers (:meth:`Structure.line_width`).
     """
 
     T: float
@@ -234,8 +258,8 @@ class CollocationProblem:
     def size(self) -> int:
         """Length of the decision vector."""
         s = self.structure
-        N, d, n_obs = s.intervals, s.degree, len(s.obstacle_kinds)
-        return 1 + 4 * (N + 1) + 4 * N * d + N + 3 * n_obs * N
+        N, d = s.intervals, s.degree
+        return 1 + 4 * (N + 1) + 4 * N * d + N + s.line_rows * N
 
     def local_variables(self, w: ca.MX) -> ca.MX:
         """The decision vector gathered into (n_local, N): each interval's own variables."""
@@ -249,7 +273,7 @@ class CollocationProblem:
         the final time, its separating lines (3 per obstacle) and the next node state (4).
         """
         s = self.structure
-        N, d, n_lines = s.intervals, s.degree, 3 * len(s.obstacle_kinds)
+        N, d, n_lines = s.intervals, s.degree, s.line_rows
         k = np.arange(N)[None, :]
         x0, xc0 = 1, 1 + 4 * (N + 1)
         u0 = xc0 + 4 * N * d
@@ -273,13 +297,13 @@ class CollocationProblem:
         docstring); the objective is the interval's share ``effort h u^2 + time T fraction``.
         """
         s = self.structure
-        d, n_obs = s.degree, len(s.obstacle_kinds)
+        d, n_lines = s.degree, s.line_rows
         C, D, _ = (np.array(m) for m in ca.collocation_coeff(list(s.tau)))
-        z = ca.SX.sym("z", 4 * d + 10 + 3 * n_obs)
+        z = ca.SX.sym("z", 4 * d + 10 + n_lines)
         p, fraction = ca.SX.sym("p", parameter_count(s)), ca.SX.sym("fraction")
         xk, xc = z[:4], ca.reshape(z[4 : 4 + 4 * d], 4, d)
         u, T = z[4 + 4 * d], z[5 + 4 * d]
-        lines, xnext = z[6 + 4 * d : 6 + 4 * d + 3 * n_obs], z[-4:]
+        lines, xnext = z[6 + 4 * d : 6 + 4 * d + n_lines], z[-4:]
         h = T * fraction
         model = _symbolic_model(p)
         Z = ca.horzcat(xk, xc)
@@ -299,13 +323,19 @@ class CollocationProblem:
         length, margin = p[2], p[-3]
         x, theta = hull[0, :], hull[1, :]
         bob_x, bob_y = x + length * ca.sin(theta), length * ca.cos(theta)
-        rows = []
+        rows, at = [], 0
         for j, kind in enumerate(self.structure.obstacle_kinds):
-            ax, ay, b = lines[3 * j], lines[3 * j + 1], lines[3 * j + 2]
+            width = self.structure.line_width(kind)
+            v, at = lines[at : at + width], at + width
             geo = p[MODEL_PARAMETERS + OBSTACLE_PARAMETERS * j :][:OBSTACLE_PARAMETERS]
+            if width == 4:  # dual box: the line a = -A^T lam, b = -lam . q (module docstring)
+                (ax, ay), b = (v[1] - v[0], v[3] - v[2]), _dual_offset(v, geo)
+            else:
+                ax, ay, b = v[0], v[1], v[2]
             rows += [ax**2 + ay**2]
             rows += [ca.vec(b - ax * x - margin), ca.vec(b - ax * bob_x - ay * bob_y - margin)]
-            rows += _far_side_rows(kind, geo, (ax, ay), b)
+            if width == 3:  # the dual form keeps the box beyond the line by construction
+                rows += _far_side_rows(kind, geo, (ax, ay), b)
         return ca.vertcat(*rows) if rows else ca.SX(0, 1)
 
     # --- bounds -----------------------------------------------------------------------------
@@ -319,8 +349,15 @@ class CollocationProblem:
         lo.X[0], hi.X[0] = rail
         lo.Xc[0], hi.Xc[0] = rail
         lo.U[:], hi.U[:] = -force, force
-        lo.L[:], hi.L[:] = -1.0, 1.0
-        lo.L[2::3], hi.L[2::3] = -np.inf, np.inf
+        at = 0
+        for kind in s.obstacle_kinds:
+            width = s.line_width(kind)
+            if width == 4:  # face multipliers
+                lo.L[at : at + 4], hi.L[at : at + 4] = 0.0, np.inf
+            else:  # normal within the unit square, free offset
+                lo.L[at : at + 2], hi.L[at : at + 2] = -1.0, 1.0
+                lo.L[at + 2], hi.L[at + 2] = -np.inf, np.inf
+            at += width
         for column, state in ((0, scenario.task.start), (N, scenario.task.goal)):
             for i, value in enumerate(state.values()):
                 if value is not None:
@@ -344,7 +381,7 @@ class CollocationProblem:
         points = s.hull_tau.size
         lo, hi = [], []
         for kind in s.obstacle_kinds:
-            far = _vertex_count(kind)
+            far = _vertex_count(kind) if s.line_width(kind) == 3 else 0
             lo += [-np.inf] + [0.0] * (2 * points + far)
             hi += [1.0] + [np.inf] * (2 * points + far)
         return np.array(lo, dtype=float), np.array(hi, dtype=float)
@@ -352,7 +389,7 @@ class CollocationProblem:
     def split(self, w: np.ndarray) -> Variables:
         """The decision vector ``w`` split into its parts."""
         s = self.structure
-        N, d, n_lines = s.intervals, s.degree, 3 * len(s.obstacle_kinds)
+        N, d, n_lines = s.intervals, s.degree, s.line_rows
         w = np.asarray(w, dtype=float).ravel()
         ends = np.cumsum([1, 4 * (N + 1), 4 * N * d, N])
         X, Xc, U, L = np.split(w, ends)[1:]
@@ -439,6 +476,29 @@ def _obstacle_numbers(obstacle: Obstacle) -> tuple[float, float, float, float]:
     return (*obstacle.center, obstacle.radius, 0.0)
 
 
+def _dual_offset(lam: ca.SX, geo: ca.SX) -> ca.SX:
+    """``-lam . q`` for the box ``A z <= q``, ``A = (e_x, -e_x, e_y, -e_y)``,
+    ``q = (x_max, -x_min, y_max, -y_min)``; ``geo = (x_min, x_max, y_min, y_max)``."""
+    return -(lam[0] * geo[1] - lam[1] * geo[0] + lam[2] * geo[3] - lam[3] * geo[2])
+
+
+def line_variables(structure: Structure, lines: np.ndarray) -> np.ndarray:
+    """The NLP's line variables (``structure.line_rows``, N) from :func:`separating_lines`.
+
+    A box in the dual form takes the face multipliers of its line's normal ``a``:
+    ``lam = (max(-a_x, 0), max(a_x, 0), max(-a_y, 0), max(a_y, 0))``, so that
+    ``-A^T lam = a``; the other obstacles keep ``(a_x, a_y, b)``.
+    """
+    out = []
+    for j, kind in enumerate(structure.obstacle_kinds):
+        ax, ay, b = lines[3 * j], lines[3 * j + 1], lines[3 * j + 2]
+        if structure.line_width(kind) == 4:
+            out += [np.maximum(-ax, 0), np.maximum(ax, 0), np.maximum(-ay, 0), np.maximum(ay, 0)]
+        else:
+            out += [ax, ay, b]
+    return np.array(out).reshape(-1, lines.shape[1])
+
+
 def _far_side_rows(kind: str, geo: ca.SX, a: tuple, b: ca.SX) -> list:
     """``a . v - b`` for each box vertex ``v``, or ``a . centre - r - b`` for a circle."""
     if kind == "box":
@@ -455,11 +515,10 @@ def _support_min(obstacle: Obstacle, a: np.ndarray) -> np.ndarray:
 
 
 def _blank(s: Structure, value: float) -> Variables:
-    n_obs = len(s.obstacle_kinds)
     return Variables(
         value,
         np.full((4, s.intervals + 1), value),
         np.full((4, s.intervals * s.degree), value),
         np.full(s.intervals, value),
-        np.full((3 * n_obs, s.intervals), value),
+        np.full((s.line_rows, s.intervals), value),
     )

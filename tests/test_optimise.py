@@ -85,6 +85,18 @@ def test_default_course_from_analytic_warm_start():
     assert "EXIT: Optimal Solution Found" in solution.log
 
 
+def test_dual_box_form_solves_the_default_course():
+    """The dual form reaches a verified trajectory clear of the box, in fewer iterations."""
+    scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
+    line = solve_scenario(scenario, guess="analytic", continuation=False)
+    dual = scenario.with_changes(ocp={"separation": "dual"})
+    solution = solve_scenario(dual, guess="analytic", continuation=False)
+    assert solution.status == "solved", solution.message
+    check = solution.verification
+    assert check.min_clearance >= scenario.obstacles.clearance - 1e-4
+    assert solution.iterations < line.iterations  # 67 and 76 on this machine
+
+
 def test_collocation_points_respect_rail_exactly():
     """Ipopt's bound relaxation must not leave the cart outside the rail at any point."""
     scenario = load_scenario(CONFIGS / "obstacle_course.yaml")

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from cartpend_ocp.config import load_scenario
-from cartpend_ocp.transcription import CollocationProblem, Structure, lagrange_basis
+from cartpend_ocp.transcription import (
+    MODEL_PARAMETERS,
+    CollocationProblem,
+    Structure,
+    lagrange_basis,
+    line_variables,
+)
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -42,3 +48,52 @@ def test_layout_and_bounds():
     np.testing.assert_array_equal(hi.X[:, -1], [0.35, np.pi, 0, 0])
     assert np.all(lo.X[0, 1:-1] == -0.5) and np.all(hi.U == 30.0)
     assert lo.L.shape == (6, 5)
+
+
+def test_dual_box_has_face_multipliers_and_no_corner_rows():
+    scenario = load_scenario(CONFIGS / "obstacle_course.yaml").with_changes(ocp={"intervals": 5})
+    dual_scenario = scenario.with_changes(ocp={"separation": "dual"})
+    line, dual = (CollocationProblem(Structure.of(s)) for s in (scenario, dual_scenario))
+    assert dual.structure.obstacle_kinds == ("box", "circle")
+    assert dual.size - line.size == 5  # a fourth line variable per interval for the box
+    assert line.interval.size1_out(0) - dual.interval.size1_out(0) == 4  # its corner rows
+    bounds = dual.bounds(dual_scenario)
+    lo, hi = dual.split(bounds["lbx"]), dual.split(bounds["ubx"])
+    assert lo.L.shape == (7, 5)
+    assert np.all(lo.L[:4] == 0.0) and np.all(np.isinf(hi.L[:4]))  # lam >= 0
+    np.testing.assert_array_equal(lo.L[4:6], -1.0)  # the circle keeps its line
+
+
+def test_face_multipliers_reproduce_the_line_normal():
+    structure = Structure(1, 1, "radau", ("box", "circle"), separation="dual")
+    lines = np.array([[0.6], [-0.8], [0.3], [0.0], [1.0], [2.0]])
+    lam = line_variables(structure, lines)
+    np.testing.assert_array_equal(lam[:4, 0], [0.0, 0.6, 0.8, 0.0])
+    np.testing.assert_allclose(-np.array([lam[0] - lam[1], lam[2] - lam[3]]).ravel(), [0.6, -0.8])
+    np.testing.assert_array_equal(lam[4:, 0], [0.0, 1.0, 2.0])
+
+
+@pytest.mark.parametrize("separation", ["line", "dual"])
+def test_clearance_rows_measure_the_gap_to_the_box(separation):
+    """A pendulum hanging at rest 0.2 m left of a box: the rod rows read 0.2 - margin."""
+    structure = Structure(1, 2, "radau", ("box",), separation=separation)
+    problem = CollocationProblem(structure)
+    rest = [-0.2, np.pi, 0.0, 0.0]
+    line = [0.0, 1.0, 0.0, 0.0] if separation == "dual" else [1.0, 0.0, 0.0]  # face x_min
+    z = np.concatenate([rest * 3, [0.0, 1.0], line, rest])
+    model = [1.0, 0.2, 0.5, 9.81, 0.0, 0.0, 0.0, 0.0, 0.01]
+    box = [0.0, 0.1, -1.0, -0.2]
+    assert len(model) == MODEL_PARAMETERS
+    for margin, sign in ((0.19, 1.0), (0.21, -1.0)):
+        p = np.array(model + box + [margin, 1.0, 0.0])
+        rows, _ = problem.interval(z, p, 1.0)
+        rows = np.asarray(rows).ravel()
+        points = structure.hull_tau.size
+        start = 4 * structure.degree + 4 + structure.rail_tau.size
+        assert rows[start] == pytest.approx(1.0)  # a . a
+        rod = rows[start + 1 : start + 1 + 2 * points]
+        np.testing.assert_allclose(rod, sign * 0.01, atol=1e-12)
+        if separation == "line":  # the corners beyond the line: their x
+            np.testing.assert_allclose(rows[start + 1 + 2 * points :], [0.0, 0.1, 0.1, 0.0])
+        else:
+            assert rows.size == start + 1 + 2 * points
