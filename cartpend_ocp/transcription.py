@@ -51,7 +51,8 @@ Write the box as ``{z : A z <= q}`` with ``A = (e_x, -e_x, e_y, -e_y)`` and
 ``b = -lam . q``, with the same ``a . a <= 1`` and rod rows as above and *no* corner rows: for
 ``z`` in the box ``lam . (A z - q) <= 0``, so ``a . z - b >= 0`` holds by construction (the
 OBCA form of Zhang, Liniger and Borrelli). The guarantee is the same. On the default course
-it took 67 / 105 / 252 Ipopt iterations at N = 100 / 200 / 400 instead of 76 / 180 / 321, but
+it took 67 / 102 / 302 Ipopt iterations at N = 100 / 200 / 400 instead of 76 / 180 / 321 (an
+algebraically equal variant took 252 at N = 400: the counts there depend on rounding), but
 reached another local optimum at N = 100 (29.37 instead of 28.02): an option, not the default.
 
 The rail is a bound on the nodes and collocation points and, with obstacles only, a linear
