@@ -32,6 +32,8 @@ ocp:
   collocation: radau
   objective: {effort: 1.0, time: 1.0}
   warm_start: analytic
+  separation: line   # or dual: the box as four face multipliers (fewer iterations on fine
+                     # meshes, another local optimum here at N = 100: 29.37 instead of 28.02)
 solver:
   max_iter: 3000
   tol: 1.0e-8
