@@ -334,6 +334,11 @@ class AnalyticSolution:
         return next(p for p in self.trajectory.phases if p.name == name)
 
 
+KEPT = 8
+"""Analytic solutions :func:`analytic_trajectory` keeps (the oldest are dropped)."""
+_KEPT: dict[tuple, AnalyticSolution] = {}
+
+
 def analytic_trajectory(scenario: Scenario) -> AnalyticSolution:
     """The three-phase trajectory from ``task.start``; it ends wherever it lands.
 
@@ -353,11 +358,6 @@ def analytic_trajectory(scenario: Scenario) -> AnalyticSolution:
         while len(_KEPT) > KEPT:
             del _KEPT[next(iter(_KEPT))]
     return _KEPT[key]
-
-
-KEPT = 8
-"""Analytic solutions :func:`analytic_trajectory` keeps (the oldest are dropped)."""
-_KEPT: dict[tuple, AnalyticSolution] = {}
 
 
 def _read_only(solution: AnalyticSolution) -> AnalyticSolution:

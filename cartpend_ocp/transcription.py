@@ -150,10 +150,14 @@ class Structure:
             return np.zeros(0)
         return self.extra_tau[self.extra_tau < 1.0 - 1e-12]
 
+    def dual(self, kind: str) -> bool:
+        """True when an obstacle of ``kind`` takes the dual form (a box, ``separation`` dual)."""
+        return kind == "box" and self.separation == "dual"
+
     def line_width(self, kind: str) -> int:
         """Line variables per interval of an obstacle of ``kind``: ``(a_x, a_y, b)``, or the
         four face multipliers of a box in the dual form."""
-        return 4 if kind == "box" and self.separation == "dual" else 3
+        return 4 if self.dual(kind) else 3
 
     @property
     def line_rows(self) -> int:
@@ -329,13 +333,14 @@ class CollocationProblem:
             width = self.structure.line_width(kind)
             v, at = lines[at : at + width], at + width
             geo = p[MODEL_PARAMETERS + OBSTACLE_PARAMETERS * j :][:OBSTACLE_PARAMETERS]
-            if width == 4:  # dual box: the line a = -A^T lam, b = -lam . q (module docstring)
+            dual = self.structure.dual(kind)
+            if dual:  # the line a = -A^T lam, b = -lam . q (module docstring)
                 (ax, ay), b = (v[1] - v[0], v[3] - v[2]), _dual_offset(v, geo)
             else:
                 ax, ay, b = v[0], v[1], v[2]
             rows += [ax**2 + ay**2]
             rows += [ca.vec(b - ax * x - margin), ca.vec(b - ax * bob_x - ay * bob_y - margin)]
-            if width == 3:  # the dual form keeps the box beyond the line by construction
+            if not dual:  # the dual form keeps the box beyond the line by construction
                 rows += _far_side_rows(kind, geo, (ax, ay), b)
         return ca.vertcat(*rows) if rows else ca.SX(0, 1)
 
@@ -353,7 +358,7 @@ class CollocationProblem:
         at = 0
         for kind in s.obstacle_kinds:
             width = s.line_width(kind)
-            if width == 4:  # face multipliers
+            if s.dual(kind):  # face multipliers
                 lo.L[at : at + 4], hi.L[at : at + 4] = 0.0, np.inf
             else:  # normal within the unit square, free offset
                 lo.L[at : at + 2], hi.L[at : at + 2] = -1.0, 1.0
@@ -382,7 +387,7 @@ class CollocationProblem:
         points = s.hull_tau.size
         lo, hi = [], []
         for kind in s.obstacle_kinds:
-            far = _vertex_count(kind) if s.line_width(kind) == 3 else 0
+            far = 0 if s.dual(kind) else _vertex_count(kind)
             lo += [-np.inf] + [0.0] * (2 * points + far)
             hi += [1.0] + [np.inf] * (2 * points + far)
         return np.array(lo, dtype=float), np.array(hi, dtype=float)
@@ -493,7 +498,7 @@ def line_variables(structure: Structure, lines: np.ndarray) -> np.ndarray:
     out = []
     for j, kind in enumerate(structure.obstacle_kinds):
         ax, ay, b = lines[3 * j], lines[3 * j + 1], lines[3 * j + 2]
-        if structure.line_width(kind) == 4:
+        if structure.dual(kind):
             out += [np.maximum(-ax, 0), np.maximum(ax, 0), np.maximum(-ay, 0), np.maximum(ay, 0)]
         else:
             out += [ax, ay, b]
