@@ -51,12 +51,16 @@ WARM_START_OPTIONS = {
 }
 """Ipopt options for a primal-dual warm start: keep the given point and multipliers (tiny
 pushes off the bounds) and start the barrier parameter near where the previous solve ended."""
-LINEAR_SOLVER_OPTIONS = {"mumps_pivot_order": 0}
+LINEAR_SOLVER_OPTIONS = {"mumps_pivot_order": 0, "mumps_mem_percent": 100}
 """Ipopt options under every solver's own (which override them): MUMPS with the approximate
 minimum degree ordering. On this banded KKT system an iteration costs 1.6-2.5x less than with
 MUMPS' automatic choice (METIS) on the obstacle course (N = 100-400) and about 15 % less on
 Kelly's swing-up. The factors differ by rounding only, but on the nonconvex course that can
-change Ipopt's path and its iteration count either way."""
+change Ipopt's path and its iteration count either way. MUMPS' workspace is its estimate plus
+100 % rather than Ipopt's default 1000 %: the same factors, but the course's solve at N = 100
+fell from about 1.5 to 1.3 s, nearly all of it system time spent mapping the larger workspace
+at every factorisation. Ipopt doubles the figure and refactorises if a factorisation ever
+needs more."""
 COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
 """C compiler flags of the JIT libraries."""
 
