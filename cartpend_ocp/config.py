@@ -25,8 +25,10 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    PlainValidator,
     StrictBool,
     ValidationError,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -261,6 +263,20 @@ class ObjectiveConfig(_Strict):
     time: NonNegativeFloat = 1.0
 
 
+def _coarse_meshes(value: Any) -> str | tuple[int, ...]:
+    """``auto``, or a YAML list of increasing interval counts (>= 2) as a tuple."""
+    expected = "expected 'auto' or a list of increasing interval counts (whole numbers >= 2)"
+    if value == "auto":
+        return value
+    if not isinstance(value, list | tuple):
+        raise ValueError(f"{expected}, got {show(value)}")
+    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 2 for n in value):
+        raise ValueError(f"{expected}, got {show(list(value))}")
+    if any(b <= a for a, b in zip(value[:-1], value[1:], strict=True)):
+        raise ValueError(f"{list(value)} must increase, coarsest first")
+    return tuple(value)
+
+
 class OcpConfig(_Strict):
     """Transcription settings."""
 
@@ -278,6 +294,18 @@ class OcpConfig(_Strict):
     jit: StrictBool = False
     """compile the NLP functions to C (once per structure, cached on disk); off without a
     C compiler"""
+    coarse_meshes: Annotated[str | tuple[int, ...], PlainValidator(_coarse_meshes)] = "auto"
+    """interval counts solved first, coarsest first, each from the last and the scenario's
+    mesh from the finest (:mod:`cartpend_ocp.ladder`): ``auto`` (with obstacles N / 2, N / 4...
+    while at least 50), a list, or ``[]`` for a single solve"""
+
+    @field_validator("coarse_meshes")
+    @classmethod
+    def _below_intervals(cls, meshes: str | tuple[int, ...], info: ValidationInfo):
+        intervals = info.data.get("intervals")
+        if meshes != "auto" and intervals is not None and any(n >= intervals for n in meshes):
+            raise ValueError(f"{list(meshes)} must all be below ocp.intervals ({intervals})")
+        return meshes
 
     @model_validator(mode="after")
     def _size(self) -> OcpConfig:

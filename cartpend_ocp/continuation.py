@@ -3,7 +3,8 @@
 :func:`solve_with_continuation` runs, in order and within ``solver.time_budget``, until one
 attempt ends verified:
 
-1. the requested warm start (``ocp.warm_start`` or the ``guess`` given);
+1. the requested warm start (``ocp.warm_start`` or the ``guess`` given), by way of the
+   coarse meshes of ``ocp.coarse_meshes`` (:mod:`cartpend_ocp.ladder`), as every warm start;
 2. the other warm starts, in the order ``analytic``, ``pumping``, ``linear``;
 3. an obstacle homotopy: obstacles scaled about their centres and the clearance grown from
    nothing to their real size, each step solved from the last (the geometry and clearance
@@ -30,12 +31,13 @@ from dataclasses import dataclass, replace
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.diagnose import diagnose, violations
 from cartpend_ocp.guess import GUESS_NAMES, make_guess
+from cartpend_ocp.ladder import solve_on_ladder
 from cartpend_ocp.optimise import (
-    CONVERGED,
     DEFAULT_WALL_TIME,
     Attempt,
     Iterate,
     Solution,
+    converged,
     solve_problem,
 )
 from cartpend_ocp.refine import refine
@@ -187,7 +189,8 @@ def _label(guess: Trajectory | str) -> str:
 
 
 def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
-    """One solve from a warm start, refined when only the dense check fails."""
+    """A solve from a warm start (by way of the coarse meshes of :mod:`cartpend_ocp.ladder`),
+    refined when only the dense check fails."""
     name = _label(guess)
     try:
         start = make_guess(run.scenario, guess)
@@ -195,7 +198,16 @@ def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
         failed = Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
         run.record(name, failed, 0.0, real=False)
         return None
-    return _solve(run, name, run.scenario, start)
+    climb = solve_on_ladder(run.scenario, start, name, run.tolerances, capped=run.clock.capped)
+    run.attempts.extend(climb.attempts())
+    solution = climb.solution
+    if solution is None:
+        return None
+    if solution.trajectory is not None:
+        run.candidates.append(solution)
+    if converged(solution) and not solution.solved:
+        return _refined(run, name, solution)
+    return solution
 
 
 def _solve(run: Run, name: str, scenario: Scenario, start: Trajectory) -> Solution | None:
@@ -207,7 +219,7 @@ def _solve(run: Run, name: str, scenario: Scenario, start: Trajectory) -> Soluti
     problem = DEFAULT_CACHE.problem(Structure.of(scenario))
     solution = solve_problem(problem, capped, start, name, run.tolerances)
     run.record(name, solution, time.perf_counter() - began)
-    if _converged(solution) and not solution.solved:
+    if converged(solution) and not solution.solved:
         return _refined(run, name, solution)
     return solution
 
@@ -235,7 +247,7 @@ def _homotopy(run: Run) -> Solution | None:
             break
         solution = solve_problem(problem, capped, start, "homotopy", run.tolerances)
         steps, iterations = steps + 1, iterations + solution.iterations
-        if _converged(solution):
+        if converged(solution):
             scale, start, last = current, solution.trajectory, solution
             if scale >= 1.0:
                 break
@@ -281,7 +293,7 @@ def _coarse_to_fine(run: Run) -> Solution | None:
             continue
         label = f"coarse N={intervals} from {name}"
         run.record(label, solution, time.perf_counter() - began, real=False)
-        if _converged(solution):
+        if converged(solution):
             return _solve(run, f"fine from {label}", run.scenario, solution.trajectory)
     return None
 
@@ -306,11 +318,6 @@ def _scaled_item(item, scale: float):
 def _scaled_span(span: tuple[float, float], scale: float) -> tuple[float, float]:
     centre, half = 0.5 * (span[0] + span[1]), 0.5 * (span[1] - span[0])
     return (centre - scale * half, centre + scale * half)
-
-
-def _converged(solution: Solution) -> bool:
-    status = str(solution.stats.get("return_status", ""))
-    return status in CONVERGED
 
 
 def _failure(run: Run) -> Solution:

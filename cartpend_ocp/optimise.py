@@ -11,7 +11,7 @@ until one is verified; :func:`solve_problem` is one Ipopt run of a built problem
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,6 @@ from cartpend_ocp.solvers import DEFAULT_CACHE, SolverCache, log_size, read_log
 from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.transcription import (
     CollocationProblem,
-    Structure,
     Variables,
     lagrange_basis,
     scenario_parameters,
@@ -143,7 +142,8 @@ def solve_scenario(
         ``trajectory.csv`` path; default: ``scenario.ocp.warm_start``. The first attempt.
     tolerances : what the verification accepts.
     feasibility : with a zero objective: can the task be done at all?
-    continuation : False: only the first attempt (no fallbacks, no refinement).
+    continuation : False: only the first attempt (no fallbacks, no refinement): one Ipopt
+        solve, or with ``ocp.coarse_meshes`` the ladder of :mod:`cartpend_ocp.ladder`.
 
     Raises
     ------
@@ -162,8 +162,10 @@ def solve_scenario(
         start = make_guess(scenario, guess)
     except Exception as err:  # a guess that cannot be made is a failed solve, not a crash
         return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
-    problem = DEFAULT_CACHE.problem(Structure.of(scenario))
-    return solve_problem(problem, scenario, start, name, tolerances)
+    from cartpend_ocp.ladder import solve_on_ladder
+
+    climb = solve_on_ladder(scenario, start, name, tolerances)
+    return replace(climb.solution, attempts=climb.attempts()) if climb.rungs else climb.solution
 
 
 def check_feasibility(scenario: Scenario, **options: Any) -> Solution:
@@ -270,6 +272,11 @@ def optimal_trajectory(problem: CollocationProblem, v: Variables) -> Trajectory:
 
     force = np.append(v.U, v.U[-1])
     return Trajectory(t, v.X.T, force, label="optimal", sampler=sampler)
+
+
+def converged(solution: Solution) -> bool:
+    """True when Ipopt converged (:data:`CONVERGED`), verified or not."""
+    return str(solution.stats.get("return_status", "")) in CONVERGED
 
 
 def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:

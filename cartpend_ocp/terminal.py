@@ -63,7 +63,10 @@ def _solve_line(summary: dict[str, Any]) -> str:
         parts.append(f"solve {seconds:.2f} s")
     if summary.get("build_seconds") is not None:
         parts.append(f"build {summary['build_seconds']:.2f} s")
-    if summary.get("warm_start"):
+    attempts = summary.get("attempts") or []
+    if summary.get("status") == "solved" and attempts:  # e.g. "analytic via N=50"
+        parts.append(f"warm start: {attempts[-1].get('name')}")
+    elif summary.get("warm_start"):
         parts.append(f"warm start: {summary['warm_start']}")
     return ", ".join(parts)
 

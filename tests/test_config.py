@@ -69,6 +69,12 @@ def test_with_changes_replaces_only_the_named_settings():
     assert (scenario.ocp.intervals, scenario.solver.max_iter) == (100, 3000)  # left as it was
 
 
+def test_coarse_meshes_are_auto_or_a_list():
+    assert parse_scenario(SMALL).ocp.coarse_meshes == "auto"
+    assert parse_scenario(changed("ocp.coarse_meshes", [5, 10])).ocp.coarse_meshes == (5, 10)
+    assert parse_scenario(changed("ocp.coarse_meshes", [])).ocp.coarse_meshes == ()
+
+
 def test_a_number_fixes_the_duration():
     duration = parse_scenario(changed("task.duration", 2.5)).task.duration
     assert (duration.min, duration.max, duration.fixed) == (2.5, 2.5, True)
@@ -101,6 +107,10 @@ def test_a_number_fixes_the_duration():
         ("limits", ..., "limits: required key is missing"),
         ("name", "a/b", "name: must be usable as a directory name"),
         ("sweep", {}, "sweep: unknown key"),
+        ("ocp.coarse_meshes", "often", "ocp.coarse_meshes: expected 'auto' or a list"),
+        ("ocp.coarse_meshes", [25.5], "ocp.coarse_meshes: expected 'auto' or a list"),
+        ("ocp.coarse_meshes", [50, 25], "ocp.coarse_meshes: [50, 25] must increase"),
+        ("ocp.coarse_meshes", [60, 100], "ocp.coarse_meshes: [60, 100] must all be below"),
     ],
 )
 def test_each_problem_is_one_line_naming_its_key(key, value, expected):

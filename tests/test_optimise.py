@@ -86,8 +86,10 @@ def test_default_course_from_analytic_warm_start():
 
 
 def test_dual_box_form_solves_the_default_course():
-    """The dual form reaches a verified trajectory clear of the box, in fewer iterations."""
+    """The dual form reaches a verified trajectory clear of the box, in fewer iterations
+    (one solve on the scenario's mesh each, no coarse meshes first)."""
     scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
+    scenario = scenario.with_changes(ocp={"coarse_meshes": ()})
     line = solve_scenario(scenario, guess="analytic", continuation=False)
     dual = scenario.with_changes(ocp={"separation": "dual"})
     solution = solve_scenario(dual, guess="analytic", continuation=False)
