@@ -15,10 +15,12 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 CASES = {
     "kelly": "kelly_swingup.yaml",
     "course": "obstacle_course.yaml",
+    "course-direct": "obstacle_course.yaml",
     "course-dual": "obstacle_course.yaml",
 }
-CASE_OCP = {"course-dual": {"separation": "dual"}}
-"""``ocp`` keys a case sets on top of its file: the course with the dual form of its box."""
+CASE_OCP = {"course-direct": {"coarse_meshes": ()}, "course-dual": {"separation": "dual"}}
+"""``ocp`` keys a case sets on top of its file: the course solved on its own mesh alone (no
+coarse meshes first), and the course with the dual form of its box."""
 TIMING = {"print_timing_statistics": "yes"}
 """Ipopt options added to every benchmark solve: Ipopt's own timing table in the log."""
 

@@ -19,9 +19,9 @@ from typing import Any
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.guess import make_guess
-from cartpend_ocp.optimise import Solution, solve_problem
+from cartpend_ocp.ladder import coarse_meshes, solve_on_ladder
+from cartpend_ocp.optimise import Solution
 from cartpend_ocp.solvers import SolverCache
-from cartpend_ocp.transcription import Structure
 
 _TIMING_LINE = re.compile(r"^\s*([A-Za-z0-9 ]+?)\.{2,}:\s+\S+ \(sys:\s+\S+ wall:\s+(\S+)\)")
 
@@ -69,14 +69,22 @@ def time_shares(log: str) -> dict[str, float]:
 
 
 def build_and_solve(scenario: Scenario, guess: str = "linear") -> dict[str, Any]:
-    """Build a fresh problem and solver for ``scenario`` and solve it once; the figures."""
+    """Build fresh problems and solvers for ``scenario`` and solve it from ``guess``, by way of
+    its coarse meshes if it has any (``ocp.coarse_meshes``, :mod:`cartpend_ocp.ladder`); the
+    figures, ``build_seconds`` and ``solve_seconds`` summed over the meshes, ``wall_seconds``
+    everything from the guess on (with the bounds, the starts and the verification)."""
     cache = SolverCache()
-    start = make_guess(scenario, guess)
     begin = time.perf_counter()
-    problem = cache.problem(Structure.of(scenario))
-    solution = solve_problem(problem, scenario, start, guess, cache=cache)
-    total = time.perf_counter() - begin
-    return {**figures(solution), "build_seconds": total - solution.solve_seconds}
+    start = make_guess(scenario, guess)
+    solution = solve_on_ladder(scenario, start, guess, cache=cache).solution
+    wall = time.perf_counter() - begin
+    meshes = coarse_meshes(scenario)
+    return {
+        **figures(solution),
+        "build_seconds": solution.build_seconds,
+        "wall_seconds": wall,
+        "coarse_meshes": list(meshes),
+    }
 
 
 def figures(solution: Solution) -> dict[str, Any]:

@@ -18,9 +18,14 @@ NOTES = """How it is measured:
 - *build* is everything structure-only: the collocation NLP, its derivatives, the Ipopt
   instance (a fresh solver cache each repeat); *solve* is the Ipopt call alone. Guess
   construction and the independent verification are in neither (they are in the throughput).
-- Every solve is one Ipopt attempt (`solve_scenario(..., continuation=False)` or
-  `solve_problem`), so warm starts compare like with like; the package's default fallback
-  attempts and refinement (`continuation.py`) are not measured here.
+- Every solve is the package's first attempt (`solve_scenario(..., continuation=False)` or
+  `solve_problem`); its fallback attempts and refinement (`continuation.py`) are not measured
+  here. On the obstacle course that first attempt goes by way of coarser meshes
+  (`ocp.coarse_meshes: auto`, `cartpend_ocp/ladder.py`: N/2, N/4... down to 50 intervals, each
+  solved from the last, the real mesh last): rows `course`, with build and solve summed over
+  the meshes and the iterations of all of them. Rows `course-direct` are the same course in one
+  Ipopt solve on its own mesh (`coarse_meshes: []`), as are the warm-start comparisons, so
+  that the warm starts compare like with like.
 - The baseline is `benchmarks/baseline_opti.py` as written (Opti with MX, one `subject_to` per
   collocation point, no expansion), run in this process; it is slower here than the Opti row
   of FINDINGS.md, so the speed-up over the best peer there (SX `nlpsol`, 0.47 s) is smaller.
@@ -34,7 +39,8 @@ NOTES = """How it is measured:
 """
 
 
-COURSE_NOTE = """Why the course's iteration count grows with N (measured, not fixed): the interval
+COURSE_NOTE = """Why the course's iteration count grows with N when it is solved directly
+(`course-direct`; measured, not fixed): the interval
 where the cart passes the box moves across the mesh by a few intervals per iteration (at N = 400
 from interval 185 to 280 and back to 245, the last stretch at ~0.14 intervals per iteration
 for ~250 iterations), and the steps are cut by the box's separating-line rows of the intervals
@@ -45,7 +51,11 @@ start (the converged N = 50 solution: 40 iterations at N = 100, 189 at 200, 381 
 the growth. The dual (OBCA-style) form of the box's line, `ocp.separation: dual` (four face
 multipliers >= 0 as bounds, no free offset, no corner rows; rows `course-dual` above), takes
 fewer iterations at fine meshes but ends in other local optima (worse at N = 100: 29.37
-instead of 28.02), so it is an option, not the default.
+instead of 28.02), so it is an option, not the default. What works is to let a coarse mesh
+settle where the box is crossed: on N = 50 that takes about 60 iterations at a sixth of the
+cost of one at N = 400, and each finer mesh then starts from the coarser solution with a small
+barrier parameter (`course` rows, the package's default). Its optima are not always the
+direct solve's (see `cartpend_ocp/ladder.py` for nine variants of the course).
 """
 
 
@@ -63,7 +73,7 @@ def markdown(r: dict[str, Any]) -> str:
         "## Targets\n",
         targets(r),
         "## Build and solve against N\n",
-        scaling_table(r["kelly"] + r["course"] + r.get("course_dual", [])),
+        scaling_table(SCALING_CASES, r),
         exponents(r),
         COURSE_NOTE,
         "## Warm starts\n",
@@ -146,12 +156,18 @@ def _ours_row(label: str, ours: dict[str, Any], base: dict[str, Any]) -> list[An
     ]
 
 
-def scaling_table(rows: list[dict[str, Any]]) -> str:
+SCALING_CASES = ("kelly", "course", "course_direct", "course_dual")
+"""The build-and-solve-against-N suites, as keys of the results."""
+
+
+def scaling_table(cases: tuple[str, ...], r: dict[str, Any]) -> str:
     """One row per case and N."""
+    rows = [row for case in cases for row in r.get(case, [])]
     body = [
         [
             row["case"],
             row["intervals"],
+            ", ".join(str(n) for n in [*row.get("coarse_meshes", []), row["intervals"]]),
             row["guess"],
             row["status"],
             _spread(row["build_seconds"]),
@@ -163,15 +179,16 @@ def scaling_table(rows: list[dict[str, Any]]) -> str:
         ]
         for row in rows
     ]
-    header = ["case", "N", "guess", "status", "build ms", "solve ms", "iter"]
-    header += ["f-evals of Ipopt", "linear solver of Ipopt", "peak MiB (+ over imports)"]
+    header = ["case", "N", "meshes solved", "guess", "status", "build ms", "solve ms", "iter"]
+    header += ["f-evals of Ipopt (last mesh)", "linear solver of Ipopt"]
+    header += ["peak MiB (+ over imports)"]
     return _table(header, body)
 
 
 def exponents(r: dict[str, Any]) -> str:
     """Fitted exponents of time and memory in N over N >= 50."""
     lines = []
-    for case in ("kelly", "course", "course_dual"):
+    for case in SCALING_CASES:
         rows = r.get(case, [])
         fits = {k: fitted_exponent(rows, k) for k in ("build_seconds", "solve_seconds")}
         fits["peak_increase_mib"] = fitted_exponent(rows, "peak_increase_mib")
@@ -192,11 +209,10 @@ def warm_table(items: list[dict[str, Any]]) -> str:
         mesh = w["mesh_continuation"]
         if "fine" in mesh:
             c, f = mesh["coarse"], mesh["fine"]
-            label = f"mesh continuation (N/4 then N; {c['iterations']} + {f['iterations']} iter)"
+            label = f"mesh continuation (N/2 then N; {c['iterations']} + {f['iterations']} iter)"
             row = [w["case"], w["intervals"], label, f["status"], f["iterations"]]
-            body.append(
-                [*row, f"{1000 * mesh['total_seconds']:.3g} (both)", f"{f['objective']:.6g}"]
-            )
+            both = f"{1000 * f['solve_seconds']:.3g} (both)"
+            body.append([*row, both, f"{f['objective']:.6g}"])
     header = ["case", "N", "warm start", "status", "iter", "solve ms", "objective"]
     return _table(header, body)
 
@@ -354,16 +370,20 @@ def _course_checks(r: dict[str, Any]):
         ok,
         text,
     )
-    total = a["solve_seconds"] + _course_build(r)
-    yield "course N=100: build + solve < 1 s", total < 1.0, f"{total:.2f} s (analytic guess)"
+    yield "course N=100: build + solve < 1 s", *_course_total(r)
 
 
-def _course_build(r: dict[str, Any]) -> float:
-    """The course's build at N=100: its scaling row, else the warm-start run's first build."""
+def _course_total(r: dict[str, Any]) -> tuple[bool, str]:
+    """The course's build + solve at N=100: its scaling row (by way of its coarse meshes),
+    else (the quick plan) the warm-start suite's mesh continuation (N = 50, then 100: the
+    same meshes)."""
     row = next((x for x in r["course"] if x["intervals"] == 100), None)
     if row:
-        return _median(row["build_seconds"])
-    return _warm(r, "course")["analytic"]["solution_build_seconds"]
+        total = _median(row["total_seconds"])
+        meshes = ", ".join(str(n) for n in [*row.get("coarse_meshes", []), 100])
+        return total < 1.0, f"{total:.2f} s (analytic guess, meshes {meshes})"
+    total = _warm(r, "course")["mesh_continuation"]["nlp_seconds"]
+    return total < 1.0, f"{total:.2f} s (analytic guess, meshes 50, 100)"
 
 
 def _scaling_checks(r: dict[str, Any]):
@@ -379,9 +399,12 @@ def _scaling_checks(r: dict[str, Any]):
     if jit:
         share = jit["function_share"]
         yield "the same with ocp.jit", share <= 0.15, f"{100 * share:.0f} %"
-    for case in ("kelly", "course"):
-        rows = [{**x, "solve_per_iteration": _per_iteration(x)} for x in r[case]]
-        for key in ("build_seconds", "solve_seconds", "solve_per_iteration", "peak_increase_mib"):
+    for case in ("kelly", "course", "course_direct"):
+        rows = [{**x, "solve_per_iteration": _per_iteration(x)} for x in r.get(case, [])]
+        keys = ["build_seconds", "solve_seconds", "solve_per_iteration", "peak_increase_mib"]
+        if any(x.get("coarse_meshes") for x in rows):  # iterations on several meshes
+            keys.remove("solve_per_iteration")
+        for key in keys:
             slope = fitted_exponent(rows, key)
             if not math.isnan(slope):
                 name = f"{case} {key} no worse than linear in N, 50-400 (exponent <= 1.1)"

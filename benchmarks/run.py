@@ -81,6 +81,9 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         "course": lambda: suites.scaling(
             "course", plan["course_meshes"], plan["course_repeats"], "analytic"
         ),
+        "course_direct": lambda: suites.scaling(
+            "course-direct", plan["course_meshes"], plan["course_repeats"], "analytic"
+        ),
         "course_dual": lambda: suites.scaling(
             "course-dual", plan["course_meshes"], plan["course_repeats"], "analytic"
         ),

@@ -82,8 +82,9 @@ def _jit_first(problem) -> dict[str, Any]:
 
 # --- warm starts ----------------------------------------------------------------------------
 def warm_starts(case: str, intervals: int, repeats: int) -> dict[str, Any]:
-    """Iterations and solve time from the analytic and linear guesses and from a neighbour."""
-    base = scenario(case, intervals=intervals)
+    """Iterations and solve time from the analytic and linear guesses and from a neighbour,
+    each one Ipopt solve on the scenario's own mesh; then mesh continuation."""
+    base = scenario(case, intervals=intervals, coarse_meshes=())
     out: dict[str, Any] = {"case": case, "intervals": intervals}
     solutions = {}
     for guess in ("analytic", "linear"):
@@ -110,15 +111,19 @@ def _from_neighbour(case, base, source, repeats: int) -> dict[str, Any]:
 
 
 def _mesh_continuation(base, intervals: int) -> dict[str, Any]:
-    """Solve on N/4 intervals from the scenario's own warm start, then on N from that."""
-    coarse_scenario = base.with_changes(ocp={"intervals": max(intervals // 4, 5)})
+    """The package's mesh continuation (:mod:`cartpend_ocp.ladder`) from the scenario's own
+    warm start: N/2 intervals first, then N from that solution."""
+    laddered = base.with_changes(ocp={"coarse_meshes": (intervals // 2,)})
     begin = time.perf_counter()
-    coarse = solve_scenario(coarse_scenario, continuation=False)
-    if coarse.trajectory is None:
-        return {"status": "coarse solve failed", "coarse": figures(coarse)}
-    fine = solve_scenario(base, guess=coarse.trajectory, continuation=False)
+    solution = solve_scenario(laddered, continuation=False)
     total = time.perf_counter() - begin
-    return {"coarse": figures(coarse), "fine": figures(fine), "total_seconds": total}
+    coarse, fine = solution.attempts
+    return {
+        "coarse": {"status": coarse.status, "iterations": coarse.iterations},
+        "fine": {**figures(solution), "iterations": fine.iterations},
+        "total_seconds": total,
+        "nlp_seconds": solution.build_seconds + solution.solve_seconds,
+    }
 
 
 # --- batch throughput -----------------------------------------------------------------------
