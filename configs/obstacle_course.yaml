@@ -34,6 +34,8 @@ ocp:
   warm_start: analytic
   separation: line   # or dual: the box as four face multipliers (fewer iterations on fine
                      # meshes, another local optimum here at N = 100: 29.37 instead of 28.02)
+  coarse_meshes: auto  # solve N = 50 first and N = 100 from it: 0.9 s instead of 1.3 s here;
+                       # a list such as [25, 50] chooses the meshes, [] solves N = 100 alone
 solver:
   max_iter: 3000
   tol: 1.0e-8
