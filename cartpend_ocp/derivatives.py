@@ -41,15 +41,9 @@ class Scatter:
     target: np.ndarray
 
     @classmethod
-    def of(
-        cls,
-        shape: tuple[int, int],
-        rows: np.ndarray,
-        cols: np.ndarray,
-        keep: np.ndarray | None = None,
-    ) -> Scatter:
-        """The pattern of the local entries ``(rows[i], cols[i])`` with ``keep[i]``."""
-        source = np.arange(rows.size) if keep is None else np.flatnonzero(keep)
+    def of(cls, shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray) -> Scatter:
+        """The pattern of the local entries ``(rows[i], cols[i])``."""
+        source = np.arange(rows.size)
         keys = cols[source].astype(np.int64) * shape[0] + rows[source]
         unique, target = np.unique(keys, return_inverse=True)
         col, row = np.divmod(unique, shape[0])
@@ -82,15 +76,15 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     fractions = problem.fractions[None, :]
     n_rows = problem.interval.size1_out(0)
     jac, hess = _scatters(problem, local)
-    jac_nz = local["jac_nz"].map(N)(z, p, fractions)
+    rows, jac_nz = local["jac_nz"].map(N)(z, p, fractions)
     lam = ca.reshape(lam_g, n_rows, N)
     hess_nz = local["hess_nz"].map(N)(z, p, lam_f, lam, fractions)
-    f, g = problem.nlp["f"], problem.nlp["g"]
+    f = problem.nlp["f"]
     gradient = ca.densify(ca.gradient(f, w))  # the objective is small: plain MX AD
     return {
         "grad_f": ca.Function("nlp_grad_f", [w, p], [f, gradient], ["x", "p"], ["f", "grad"]),
         "jac_g": ca.Function(
-            "nlp_jac_g", [w, p], [g, jac(ca.vec(jac_nz))], ["x", "p"], ["g", "jac"]
+            "nlp_jac_g", [w, p], [ca.vec(rows), jac(ca.vec(jac_nz))], ["x", "p"], ["g", "jac"]
         ),
         "hess_lag": ca.Function(
             "nlp_hess_l",
@@ -103,17 +97,32 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
 
 
 def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
-    """One interval's Jacobian and (full) Lagrangian Hessian: nonzeros and patterns."""
+    """One interval's rows with their Jacobian, and its Lagrangian Hessian's lower triangle.
+
+    The rows come with the Jacobian: Ipopt's ``jac_g`` returns ``g`` too, and in one SX
+    function they share their intermediate values. Of the two exact Hessians, the symmetric
+    one (``casadi.hessian``, star colouring) and the lower triangle of the Jacobian of the
+    gradient (plain colouring), the one with fewer SX instructions is kept: the latter on
+    Kelly's swing-up (536 instead of 659 at degree 3), the former on the obstacle course
+    (1967 instead of 2101).
+    """
     z = ca.SX.sym("z", interval.size1_in(0))
     p = ca.SX.sym("p", interval.size1_in(1))
     fraction = ca.SX.sym("fraction")
     rows, objective = interval(z, p, fraction)
     sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", rows.size1())
+    lagrangian = sigma * objective + ca.dot(lam, rows)
     jac = ca.jacobian(rows, z)
-    hess, _ = ca.hessian(sigma * objective + ca.dot(lam, rows), z)
+    hessians = (
+        ca.tril(ca.hessian(lagrangian, z)[0]),
+        ca.tril(ca.jacobian(ca.gradient(lagrangian, z), z, {"symmetric": False})),
+    )
+    inputs = [z, p, sigma, lam, fraction]
+    hess = min(hessians, key=lambda h: ca.Function("h", inputs, [_nonzeros(h)]).n_instructions())
+    options = {"cse": True}  # common subexpressions: 7-14 % fewer instructions
     return {
-        "jac_nz": ca.Function("interval_jac", [z, p, fraction], [_nonzeros(jac)]),
-        "hess_nz": ca.Function("interval_hess", [z, p, sigma, lam, fraction], [_nonzeros(hess)]),
+        "jac_nz": ca.Function("interval_jac", [z, p, fraction], [rows, _nonzeros(jac)], options),
+        "hess_nz": ca.Function("interval_hess", inputs, [_nonzeros(hess)], options),
         "jac": jac.sparsity(),
         "hess": hess.sparsity(),
     }
@@ -124,7 +133,11 @@ def _nonzeros(matrix: ca.SX) -> ca.SX:
 
 
 def _scatters(problem: CollocationProblem, local: dict) -> tuple[Scatter, Scatter]:
-    """Global patterns of the Jacobian and of the Hessian's upper triangle."""
+    """Global patterns of the Jacobian and of the Hessian's upper triangle.
+
+    A local lower-triangle entry ``(i, j)`` of interval ``k`` is the global entry between
+    variables ``gather[i, k]`` and ``gather[j, k]``, put in the upper triangle.
+    """
     gather = problem.gather  # (n_local, N)
     N, n_x = gather.shape[1], problem.size
     n_rows = problem.interval.size1_out(0)
@@ -134,8 +147,7 @@ def _scatters(problem: CollocationProblem, local: dict) -> tuple[Scatter, Scatte
     jac = Scatter.of((n_rows * N, n_x), rows, gather[j_cols].ravel("F"))
     h_rows, h_cols = _triplet(local["hess"])
     gi, gj = gather[h_rows].ravel("F"), gather[h_cols].ravel("F")
-    upper = gi <= gj  # a strictly lower local entry mirrors an upper one
-    hess = Scatter.of((n_x, n_x), np.minimum(gi, gj), np.maximum(gi, gj), upper)
+    hess = Scatter.of((n_x, n_x), np.minimum(gi, gj), np.maximum(gi, gj))
     return jac, hess
 
 

@@ -99,6 +99,9 @@ class Structure:
     fractions : each interval's share of the horizon (``h_k = T fraction_k``), summing to 1;
         empty for the uniform mesh. A refined mesh (:mod:`cartpend_ocp.refine`) is a
         structure of its own; the uniform one is shared by every scenario of its size.
+    friction : whether the dynamics carry the friction terms. Without them (a scenario whose
+        friction coefficients are all 0) the NLP is cheaper to evaluate and ignores the
+        friction parameters; see :func:`_state_derivative`.
     """
 
     intervals: int
@@ -108,6 +111,7 @@ class Structure:
     samples: int = 8
     fractions: tuple[float, ...] = ()
     separation: str = "line"
+    friction: bool = True
 
     @property
     def mesh_fractions(self) -> np.ndarray:
@@ -120,8 +124,12 @@ class Structure:
     def of(cls, scenario: Scenario, samples: int = 8) -> Structure:
         """The structure a scenario needs."""
         kinds = tuple(_kind(o) for o in scenario.obstacles.shapes())
-        ocp = scenario.ocp
-        return cls(ocp.intervals, ocp.degree, ocp.collocation, kinds, samples, (), ocp.separation)
+        ocp, fr = scenario.ocp, scenario.model.friction
+        coefficients = (fr.cart_viscous, fr.cart_coulomb, fr.pendulum_viscous, fr.pendulum_coulomb)
+        friction = any(c != 0.0 for c in coefficients)
+        return cls(
+            ocp.intervals, ocp.degree, ocp.collocation, kinds, samples, (), ocp.separation, friction
+        )
 
     @property
     def tau(self) -> np.ndarray:
@@ -310,10 +318,11 @@ class CollocationProblem:
         u, T = z[4 + 4 * d], z[5 + 4 * d]
         lines, xnext = z[6 + 4 * d : 6 + 4 * d + n_lines], z[-4:]
         h = T * fraction
-        model = _symbolic_model(p)
+        model = _symbolic_model(p, s.friction)
         Z = ca.horzcat(xk, xc)
         slopes = Z @ C
-        defects = ca.horzcat(*[h * model.rhs(xc[:, j], u) - slopes[:, j] for j in range(d)])
+        f = [_state_derivative(model, xc[:, j], u, s.friction) for j in range(d)]
+        defects = ca.horzcat(*[h * f[j] - slopes[:, j] for j in range(d)])
         nodes = np.concatenate([[0.0], s.tau])
         rail = Z[0, :] @ lagrange_basis(nodes, s.rail_tau).T
         hull = Z @ lagrange_basis(nodes, s.hull_tau).T
@@ -463,9 +472,24 @@ def separating_lines(
 
 
 # --- helpers ----------------------------------------------------------------------------------
-def _symbolic_model(p: ca.SX) -> CartPendulum:
-    friction = Friction(p[4], p[5], p[6], p[7], p[8])
-    return CartPendulum(p[0], p[1], p[2], gravity=p[3], friction=friction)
+def _symbolic_model(p: ca.SX, friction: bool = True) -> CartPendulum:
+    """The model with the parameters ``p``; without ``friction``, frictionless."""
+    terms = Friction(p[4], p[5], p[6], p[7], p[8]) if friction else Friction()
+    return CartPendulum(p[0], p[1], p[2], gravity=p[3], friction=terms)
+
+
+def _state_derivative(model: CartPendulum, s: ca.SX, force: ca.SX, friction: bool) -> ca.SX:
+    """``ds/dt`` at the state ``s``; without friction, with the accelerations taken at ``dx = 0``.
+
+    Without friction the accelerations do not depend on the cart's velocity (``x`` is cyclic
+    and the mass matrix depends on ``theta`` alone), but the derived equations carry
+    ``m l dx dtheta sin(theta)`` twice in the ``theta`` equation, with opposite signs, which
+    SX does not cancel: at ``dx = 0`` they vanish, with their Jacobian and Hessian entries.
+    """
+    if friction:
+        return model.rhs(s, force)
+    still = ca.vertcat(s[0], s[1], 0, s[3])
+    return ca.vertcat(s[2], s[3], model.acceleration(still, force))
 
 
 def _kind(obstacle: Obstacle) -> str:

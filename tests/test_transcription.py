@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -9,12 +10,14 @@ import numpy as np
 import pytest
 
 from cartpend_ocp.config import load_scenario
+from cartpend_ocp.derivatives import derivative_functions
 from cartpend_ocp.transcription import (
     MODEL_PARAMETERS,
     CollocationProblem,
     Structure,
     lagrange_basis,
     line_variables,
+    scenario_parameters,
 )
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -97,3 +100,40 @@ def test_clearance_rows_measure_the_gap_to_the_box(separation):
             np.testing.assert_allclose(rows[start + 1 + 2 * points :], [0.0, 0.1, 0.1, 0.0])
         else:
             assert rows.size == start + 1 + 2 * points
+
+
+def _with_friction(scenario, **coefficients):
+    friction = scenario.model.friction.model_copy(update=coefficients)
+    return scenario.with_changes(model={"friction": friction})
+
+
+def test_structure_has_friction_terms_when_a_coefficient_is_not_zero():
+    kelly = load_scenario(CONFIGS / "kelly_swingup.yaml")
+    assert not Structure.of(kelly).friction
+    for key in ("cart_viscous", "cart_coulomb", "pendulum_viscous", "pendulum_coulomb"):
+        assert Structure.of(_with_friction(kelly, **{key: 0.1})).friction
+    assert not Structure.of(_with_friction(kelly, smoothing=0.5)).friction
+    assert Structure.of(kelly) != Structure.of(_with_friction(kelly, cart_viscous=0.1))
+
+
+@pytest.mark.parametrize("config", ["kelly_swingup.yaml", "obstacle_course.yaml"])
+def test_friction_free_structure_matches_the_general_one_without_friction(config):
+    """Rows, Jacobian and Hessian of the Lagrangian equal the general structure's at zero
+    friction, with fewer Jacobian nonzeros (the cart velocity's, which cancel)."""
+    scenario = load_scenario(CONFIGS / config).with_changes(ocp={"intervals": 3})
+    free = Structure.of(scenario)
+    problems = [CollocationProblem(s) for s in (free, replace(free, friction=True))]
+    rng = np.random.default_rng(2)
+    w = rng.normal(size=problems[0].size)
+    p = scenario_parameters(scenario)
+    lam = rng.normal(size=problems[0].nlp["g"].numel())
+    values = []
+    for problem in problems:
+        nlp = problem.nlp
+        g = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(w, p)
+        functions = derivative_functions(problem)
+        rows, jac = functions["jac_g"](w, p)
+        values.append([g, rows, jac, functions["hess_lag"](w, p, 0.7, lam)])
+    for a, b in zip(*values, strict=True):
+        np.testing.assert_allclose(a.full(), b.full(), rtol=1e-12, atol=1e-12)
+    assert values[0][2].nnz() < values[1][2].nnz()
