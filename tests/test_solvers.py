@@ -45,11 +45,23 @@ def _solve(scenario, cache, **kwargs):
     return solve_problem(problem, scenario, guess, "linear", cache=cache, **kwargs)
 
 
-@pytest.mark.parametrize("config", ["obstacle_course.yaml", "kelly_swingup.yaml"])
-def test_assembled_derivatives_match_casadi_ad(config):
-    """Jacobian and Hessian assembled per interval equal CasADi's AD of the whole NLP."""
+FRICTION = {"cart_viscous": 0.3, "cart_coulomb": 0.2, "pendulum_coulomb": 0.01}
+"""Friction coefficients for the general (friction) structure's derivatives."""
+
+
+@pytest.mark.parametrize(
+    ("config", "friction"),
+    [("obstacle_course.yaml", {}), ("kelly_swingup.yaml", {}), ("kelly_swingup.yaml", FRICTION)],
+    ids=["course", "kelly", "kelly-friction"],
+)
+def test_assembled_derivatives_match_casadi_ad(config, friction):
+    """Rows, Jacobian and Hessian assembled per interval equal CasADi's AD of the whole NLP,
+    for the friction-free structures and the general one."""
     scenario = _with(load_scenario(CONFIGS / config), intervals=4, degree=3)
+    model = scenario.model.friction.model_copy(update=friction)
+    scenario = scenario.with_changes(model={"friction": model})
     problem = CollocationProblem(Structure.of(scenario))
+    assert problem.structure.friction == bool(friction)
     nlp, functions = problem.nlp, derivative_functions(problem)
     rng = np.random.default_rng(1)
     w = rng.normal(size=problem.size)
@@ -60,11 +72,12 @@ def test_assembled_derivatives_match_casadi_ad(config):
     reference = ca.Function(
         "reference",
         [nlp["x"], nlp["p"], lam_g],
-        [ca.jacobian(nlp["g"], nlp["x"]), ca.triu(ca.hessian(lagrangian, nlp["x"])[0])],
+        [nlp["g"], ca.jacobian(nlp["g"], nlp["x"]), ca.triu(ca.hessian(lagrangian, nlp["x"])[0])],
     )
-    jac_ref, hess_ref = (m.full() for m in reference(w, p, lam))
-    _, jac = functions["jac_g"](w, p)
+    g_ref, jac_ref, hess_ref = (m.full() for m in reference(w, p, lam))
+    g, jac = functions["jac_g"](w, p)
     hess = functions["hess_lag"](w, p, 0.7, lam)
+    np.testing.assert_allclose(g.full(), g_ref, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(jac.full(), jac_ref, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(hess.full(), hess_ref, rtol=1e-10, atol=1e-10)
     assert hess.sparsity().is_triu()
