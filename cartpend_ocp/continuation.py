@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.diagnose import diagnose, violations
 from cartpend_ocp.guess import GUESS_NAMES, make_guess
-from cartpend_ocp.ladder import solve_on_ladder
+from cartpend_ocp.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.optimise import (
     DEFAULT_WALL_TIME,
     Attempt,
@@ -198,7 +198,10 @@ def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
         failed = Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
         run.record(name, failed, 0.0, real=False)
         return None
-    climb = solve_on_ladder(run.scenario, start, name, run.tolerances, capped=run.clock.capped)
+    meshes = coarse_meshes(run.scenario, guess)
+    climb = solve_on_ladder(
+        run.scenario, start, name, run.tolerances, meshes=meshes, capped=run.clock.capped
+    )
     run.attempts.extend(climb.attempts())
     solution = climb.solution
     if solution is None:

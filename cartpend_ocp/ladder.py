@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from cartpend_ocp.config import Scenario
+from cartpend_ocp.guess import GUESS_NAMES
 from cartpend_ocp.optimise import Attempt, Solution, converged, solve_problem
 from cartpend_ocp.solvers import DEFAULT_CACHE, SolverCache
 from cartpend_ocp.trajectory import Trajectory
@@ -59,17 +60,22 @@ class Rung:
     seconds: float
 
 
-def coarse_meshes(scenario: Scenario) -> tuple[int, ...]:
-    """The interval counts solved before ``ocp.intervals``, coarsest first.
+def coarse_meshes(scenario: Scenario, guess: Trajectory | str | None = None) -> tuple[int, ...]:
+    """The interval counts solved before ``ocp.intervals`` from the warm start ``guess``
+    (default ``ocp.warm_start``), coarsest first.
 
-    ``ocp.coarse_meshes: auto``: with obstacles, ``N / 2``, ``N / 4``... (rounded up) while at
-    least :data:`COARSEST`, so none below N = 100; without obstacles none (Kelly's swing-up
-    takes 13 iterations directly, and its ladder is slower). Otherwise the list given.
+    ``ocp.coarse_meshes: auto``: with obstacles and a named warm start (``analytic``,
+    ``pumping``, ``linear``), ``N / 2``, ``N / 4``... (rounded up) while at least
+    :data:`COARSEST`, so none below N = 100. None without obstacles (Kelly's swing-up takes 13
+    iterations directly, and its ladder is slower), nor from a trajectory (a previous run's
+    ``trajectory.csv``, a :class:`Trajectory`): that is a start meant for the real mesh.
+    Otherwise the list given.
     """
     setting = scenario.ocp.coarse_meshes
     if setting != "auto":
         return tuple(setting)
-    if not scenario.obstacles.items:
+    start = scenario.ocp.warm_start if guess is None else guess
+    if not scenario.obstacles.items or not (isinstance(start, str) and start in GUESS_NAMES):
         return ()
     meshes, intervals = [], scenario.ocp.intervals
     while (intervals := math.ceil(intervals / 2)) >= COARSEST:
@@ -134,12 +140,14 @@ def solve_on_ladder(
     name: str,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     *,
+    meshes: tuple[int, ...] | None = None,
     capped: Capper = lambda s: s,
     cache: SolverCache = DEFAULT_CACHE,
 ) -> Climb:
-    """Solve ``scenario`` from ``start`` (a warm start called ``name``) by way of its
-    :func:`coarse_meshes`; ``capped`` caps each solve to the time left."""
-    rungs = _climb(scenario, start, name, tolerances, capped, cache)
+    """Solve ``scenario`` from ``start`` (a warm start called ``name``) by way of ``meshes``
+    (default: its :func:`coarse_meshes`); ``capped`` caps each solve to the time left."""
+    meshes = coarse_meshes(scenario) if meshes is None else meshes
+    rungs = _climb(scenario, meshes, start, name, tolerances, capped, cache)
     climb = Climb(None, rungs, name)
     intervals = scenario.ocp.intervals
     fine = capped(on_mesh(scenario, intervals, coarse=False, from_coarser=climb.climbed))
@@ -158,10 +166,10 @@ def _rung_attempt(name: str, rung: Rung) -> Attempt:
     return replace(attempt, status="converged") if converged(rung.solution) else attempt
 
 
-def _climb(scenario, start, name, tolerances, capped, cache) -> tuple[Rung, ...]:
+def _climb(scenario, meshes, start, name, tolerances, capped, cache) -> tuple[Rung, ...]:
     """The coarse solves, each from the last; stops after the first that does not converge."""
     rungs: list[Rung] = []
-    for intervals in coarse_meshes(scenario):
+    for intervals in meshes:
         coarse = capped(on_mesh(scenario, intervals, coarse=True, from_coarser=bool(rungs)))
         if coarse is None:
             break

@@ -162,9 +162,10 @@ def solve_scenario(
         start = make_guess(scenario, guess)
     except Exception as err:  # a guess that cannot be made is a failed solve, not a crash
         return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
-    from cartpend_ocp.ladder import solve_on_ladder
+    from cartpend_ocp.ladder import coarse_meshes, solve_on_ladder
 
-    climb = solve_on_ladder(scenario, start, name, tolerances)
+    meshes = coarse_meshes(scenario, guess)
+    climb = solve_on_ladder(scenario, start, name, tolerances, meshes=meshes)
     return replace(climb.solution, attempts=climb.attempts()) if climb.rungs else climb.solution
 
 

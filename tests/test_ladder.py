@@ -30,6 +30,19 @@ def test_no_automatic_meshes_without_obstacles(kelly):
     assert coarse_meshes(kelly.with_changes(ocp={"intervals": 400})) == ()
 
 
+def test_no_automatic_meshes_from_a_trajectory(default_scenario, tmp_path):
+    """A trajectory given as the warm start is meant for the real mesh."""
+    trajectory = make_guess(default_scenario, "linear")
+    assert coarse_meshes(default_scenario, trajectory) == ()
+    assert coarse_meshes(default_scenario, "pumping") == (50,)
+    path = tmp_path / "trajectory.csv"
+    trajectory.write_csv(path)
+    from_file = default_scenario.with_changes(ocp={"warm_start": str(path)})
+    assert coarse_meshes(from_file) == ()
+    listed = from_file.with_changes(ocp={"coarse_meshes": (50,)})
+    assert coarse_meshes(listed, trajectory) == (50,)  # a list is always used
+
+
 def test_listed_meshes_are_used_as_given(default_scenario):
     assert coarse_meshes(default_scenario.with_changes(ocp={"coarse_meshes": (20, 40)})) == (
         20,
