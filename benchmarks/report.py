@@ -51,11 +51,17 @@ start (the converged N = 50 solution: 40 iterations at N = 100, 189 at 200, 381 
 the growth. The dual (OBCA-style) form of the box's line, `ocp.separation: dual` (four face
 multipliers >= 0 as bounds, no free offset, no corner rows; rows `course-dual` above), takes
 fewer iterations at fine meshes but ends in other local optima (worse at N = 100: 29.37
-instead of 28.02), so it is an option, not the default. What works is to let a coarse mesh
-settle where the box is crossed: on N = 50 that takes about 60 iterations at a sixth of the
-cost of one at N = 400, and each finer mesh then starts from the coarser solution with a small
-barrier parameter (`course` rows, the package's default). Its optima are not always the
-direct solve's (see `cartpend_ocp/ladder.py` for nine variants of the course).
+instead of 28.02), so it is an option, not the default.
+
+What works is to let a coarse mesh settle where the box is crossed: on N = 50 that takes about
+60 iterations, each a fraction of the cost of one at N = 400, and each finer mesh then starts
+from the coarser solution with a small barrier parameter (`course` rows, the package's
+default). On the way up the line form still moves, at N = 200, to a better optimum, which costs
+it dozens of fine iterations (its optima here are the best of the three forms); the dual form
+stays in its first basin and its time grows about linearly in N (`course-dual` rows), at
+optima a few per cent worse. The ladder keeps every mesh's solver in the cache, for the next
+run of a batch: memory N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes the
+step from one mesh at N = 50 to two at N = 100.
 """
 
 

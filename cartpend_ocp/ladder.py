@@ -8,14 +8,16 @@ shape of the optimum (the number of swings, where the obstacles are passed), so 
 solves start near their optimum and start Ipopt's barrier parameter low
 (:data:`FINER_MU_INIT`); the coarse ones stop at :data:`COARSE_TOL`.
 
-Measured on the default obstacle course (one process, the same machine; the fine solves'
-iterations in brackets): N = 100 took 1.3 s to build and solve directly (76 iterations) and
-0.9 s from N = 50 (56 + 26); N = 200 7.7 s (180) against 4.0 s (56 + 23 + 86); N = 400 28 s
-(321) against 7.5 s (56 + 23 + 79 + 38). Over nine variants of the course at N = 100 (masses,
-force limits, box positions) the ladder was faster in seven, and its optima were within a few
-per cent of the direct ones, better about as often as worse. Coarser first meshes (25
-intervals) were faster still but too coarse for the course's pumping swing: five of nine
-variants ended in optima nearly twice as costly. Hence :data:`COARSEST`.
+Measured on the default obstacle course (one process, the same machine; iterations per mesh
+in brackets): N = 100 took 1.3 s to build and solve directly (76 iterations) and 0.9 s from
+N = 50 (56 + 26); N = 200 7.7 s (180) against 4.0 s (56 + 23 + 86); N = 400 28 s (321)
+against 7.5 s (56 + 23 + 79 + 38). In the benchmark's full run N = 400 took 35 s against
+12.8 s: how many iterations the finer meshes take varies with rounding, since they may move
+to a better optimum. Over nine variants of the course at N = 100 (masses, force limits, box
+positions) the ladder was faster in seven, and its optima were within 2 % of the direct
+ones, better in four. Coarser first meshes (25 intervals) were faster still but too coarse
+for the course's pumping swing: five of nine variants ended in optima nearly twice as costly.
+Hence :data:`COARSEST`.
 
 A coarse solve that does not converge ends the climb: the fine mesh is then solved from the
 warm start itself, as without a ladder (the coarse solves' time is still counted).
