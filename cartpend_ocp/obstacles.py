@@ -82,7 +82,7 @@ def segment_distance(
     if isinstance(obstacle, Circle):
         u = _closest_parameter(x0, y0, x1, y1, *obstacle.center)
         return obstacle.point_distance(x0 + u * (x1 - x0), y0 + u * (y1 - y0))
-    return _min_convex_along(obstacle.point_distance, x0, y0, x1, y1)
+    return _box_along(obstacle, x0, y0, x1, y1)
 
 
 def rod_distance(obstacle: Obstacle, bob_length: float, states: np.ndarray) -> np.ndarray:
@@ -102,22 +102,34 @@ def _closest_parameter(x0, y0, x1, y1, cx, cy) -> np.ndarray:
     return np.clip(np.where(length2 > 0, u, 0.0), 0.0, 1.0)
 
 
-def _min_convex_along(sdf, x0, y0, x1, y1, iterations: int = 60) -> np.ndarray:
-    """Minimum of a convex signed-distance function along segments (ternary search).
+def _box_along(box: Box, x0, y0, x1, y1) -> np.ndarray:
+    """Least signed distance to ``box`` along segments, exact.
 
-    The signed distance to a convex set is convex, so its restriction to a segment is a convex
-    function of the parameter, and shrinking the bracket by a third each step converges to the
-    true minimum (to ``(2/3)^60 ~ 3e-11`` of the segment).
+    The signed distance to a convex set is convex along a segment, and for a box it is, piece
+    by piece, linear (beside a face, and inside), or the distance to a corner. Its minimum is
+    therefore at an end, where the segment crosses a line on which the distance changes form
+    (the four edge lines, the two axes, and inside the four lines where the depth below two
+    faces is equal), or at a corner's projection onto the segment: 16 candidates.
     """
-    lo, hi = np.zeros_like(x0), np.ones_like(x0)
+    (x_min, x_max), (y_min, y_max) = box.x, box.y
+    cx, cy = 0.5 * (x_min + x_max), 0.5 * (y_min + y_max)
+    hx, hy = 0.5 * (x_max - x_min), 0.5 * (y_max - y_min)
+    ex, ey = x1 - x0, y1 - y0
+    candidates = [np.zeros_like(x0), np.ones_like(x0)]
+    candidates += [_crossing(x0, ex, c) for c in (x_min, x_max, cx)]
+    candidates += [_crossing(y0, ey, c) for c in (y_min, y_max, cy)]
+    for sx in (1.0, -1.0):  # sx (x - cx) - sy (y - cy) = hx - hy
+        for sy in (1.0, -1.0):
+            offset = sx * (x0 - cx) - sy * (y0 - cy)
+            candidates.append(_crossing(offset, sx * ex - sy * ey, hx - hy))
+    candidates += [_closest_parameter(x0, y0, x1, y1, vx, vy) for vx, vy in box.vertices]
+    u = np.stack(candidates)  # (16, K)
+    return np.min(box.point_distance(x0 + u * ex, y0 + u * ey), axis=0)
 
-    def at(u: np.ndarray) -> np.ndarray:
-        return sdf(x0 + u * (x1 - x0), y0 + u * (y1 - y0))
 
-    for _ in range(iterations):
-        a, b = (2 * lo + hi) / 3, (lo + 2 * hi) / 3
-        left = at(a) <= at(b)
-        hi = np.where(left, b, hi)
-        lo = np.where(left, lo, a)
-    ends = np.minimum(at(np.zeros_like(x0)), at(np.ones_like(x0)))
-    return np.minimum(at((lo + hi) / 2), ends)
+def _crossing(start: np.ndarray, step: np.ndarray, value: float) -> np.ndarray:
+    """Parameter ``u in [0, 1]`` where ``start + u step`` equals ``value`` (0 if it never
+    does on the segment: the ends are candidates anyway)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (value - start) / step
+    return np.where(np.isfinite(u) & (u >= 0.0) & (u <= 1.0), u, 0.0)
