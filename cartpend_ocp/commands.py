@@ -15,9 +15,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from cartpend_ocp.compare import json_ready
 from cartpend_ocp.config import Scenario, ScenarioError, load_scenario
 from cartpend_ocp.problems import in_file
-from cartpend_ocp.rundir import commit, discard, jsonable, produce_run, safe_name, stage_dir
+from cartpend_ocp.rundir import commit, discard, produce_run, safe_name, stage_dir
 from cartpend_ocp.terminal import BatchProgress, format_analytic, format_batch, format_run
 
 SOLVED, NOT_VERIFIED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
@@ -127,7 +128,7 @@ def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
         "phases": phases,
         **solution.figures.as_dict(),
     }
-    return jsonable(body)
+    return json_ready(body)
 
 
 # --- batch ---------------------------------------------------------------------------------------
@@ -292,4 +293,4 @@ def check_run_dir(run_dir: Path) -> None:
 
 def print_json(data: Any) -> None:
     """Strict JSON on stdout."""
-    print(json.dumps(jsonable(data), indent=2, allow_nan=False))
+    print(json.dumps(json_ready(data), indent=2, allow_nan=False))

@@ -92,7 +92,7 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
     }
     trajectory = getattr(analytic, "trajectory", analytic)
     body["analytic"] = _analytic_figures(scenario, trajectory) if trajectory is not None else None
-    return _json_ready(body)
+    return json_ready(body)
 
 
 def _analytic_figures(scenario: Scenario, trajectory: Trajectory) -> dict[str, Any]:
@@ -145,12 +145,13 @@ def _verification(check: Any) -> dict[str, Any] | None:
     return body
 
 
-def _json_ready(value: Any) -> Any:
-    """Plain Python values; non-finite floats become ``None``."""
+def json_ready(value: Any) -> Any:
+    """Plain Python values for strict JSON: tuples and arrays as lists, numpy scalars as Python
+    ones, non-finite floats as ``None``."""
     if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
+        return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, list | tuple | np.ndarray):
-        return [_json_ready(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, bool | np.bool_):
         return bool(value)
     if isinstance(value, int | np.integer):

@@ -20,7 +20,6 @@ from __future__ import annotations
 import ctypes
 import errno
 import json
-import math
 import os
 import re
 import secrets
@@ -32,6 +31,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from cartpend_ocp.compare import json_ready
 from cartpend_ocp.config import Scenario
 
 SolveFn = Callable[[Scenario], Any]
@@ -248,18 +248,7 @@ def failure_summary(scenario: Scenario | None, name: str, message: str) -> dict[
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
     """Write ``data`` as JSON; non-finite numbers become ``null`` (strict JSON)."""
-    path.write_text(json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n")
-
-
-def jsonable(value: Any) -> Any:
-    """``value`` with tuples as lists and non-finite floats as None (strict JSON)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    return value
+    path.write_text(json.dumps(json_ready(data), indent=2, allow_nan=False) + "\n")
 
 
 def _attempt(log: list[str], what: str, fn: Callable[[Scenario], Any], scenario: Scenario):
