@@ -405,7 +405,7 @@ def _scaling_checks(r: dict[str, Any]):
     if jit:
         share = jit["function_share"]
         yield "the same with ocp.jit", share <= 0.15, f"{100 * share:.0f} %"
-    for case in ("kelly", "course", "course_direct"):
+    for case in ("kelly", "course", "course_direct", "course_dual"):
         rows = [{**x, "solve_per_iteration": _per_iteration(x)} for x in r.get(case, [])]
         keys = ["build_seconds", "solve_seconds", "solve_per_iteration", "peak_increase_mib"]
         if any(x.get("coarse_meshes") for x in rows):  # iterations on several meshes
