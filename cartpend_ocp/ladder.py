@@ -160,7 +160,7 @@ def solve_on_ladder(
     first = rungs[-1].solution.trajectory if climb.climbed else start
     solution = solve_problem(problem, fine, first, name, tolerances, cache=cache)
     seconds = time.perf_counter() - began
-    return replace(climb, solution=_summed(solution, rungs), fine_seconds=seconds)
+    return replace(climb, solution=_summed(solution, rungs, name), fine_seconds=seconds)
 
 
 def _rung_attempt(name: str, rung: Rung) -> Attempt:
@@ -185,13 +185,17 @@ def _climb(scenario, meshes, start, name, tolerances, capped, cache) -> tuple[Ru
     return tuple(rungs)
 
 
-def _summed(fine: Solution, rungs: tuple[Rung, ...]) -> Solution:
-    """``fine`` with the rungs' iterations, solve and build times added."""
+def _summed(fine: Solution, rungs: tuple[Rung, ...], name: str) -> Solution:
+    """``fine`` with the rungs' iterations, solve and build times added, and their Ipopt
+    output before its own (each under a line naming its mesh)."""
     if not rungs:
         return fine
+    logs = [f"=== {name} on N={r.intervals} ===\n{r.solution.log}" for r in rungs]
+    logs.append(f"=== {name} on N={len(fine.fractions) or '?'} ===\n{fine.log}")
     return replace(
         fine,
         iterations=fine.iterations + sum(r.solution.iterations for r in rungs),
         solve_seconds=fine.solve_seconds + sum(r.solution.solve_seconds for r in rungs),
         build_seconds=fine.build_seconds + sum(r.solution.build_seconds for r in rungs),
+        log="\n".join(logs),
     )

@@ -84,6 +84,9 @@ def test_each_mesh_starts_from_the_last_solution(kelly, monkeypatch):
     names = [a.name for a in solution.attempts]
     assert names == ["linear on N=10", "linear on N=20", "linear via N=10,20"]
     assert [a.iterations for a in solution.attempts] == [r.iterations for _, _, r in seen]
+    headers = [line for line in solution.log.splitlines() if line.startswith("=== ")]
+    assert headers == ["=== linear on N=10 ===", "=== linear on N=20 ===", "=== linear on N=40 ==="]
+    assert solution.log.count("EXIT: Optimal Solution Found") == 3  # every mesh's Ipopt output
 
 
 def test_the_ladder_reaches_the_direct_optimum(kelly):
