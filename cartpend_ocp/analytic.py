@@ -33,7 +33,9 @@ approximately the reverse of phase 1. The figures report what the trajectory act
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -44,8 +46,12 @@ from cartpend_ocp.obstacles import Box, Obstacle, rod_distance
 from cartpend_ocp.simulate import integrate_grid, simulate, state_event
 from cartpend_ocp.trajectory import Phase, Trajectory
 
-DT = 0.002
-"""Node spacing of the analytic trajectory [s]."""
+DT = 0.005
+"""Node spacing of the analytic trajectory [s]: each node is one CVODES run from the last
+(about 85 us), so this sets most of the trajectory's cost (29 ms for Kelly's swing-up at 5 ms,
+61 ms at 2 ms); between the nodes its ``sampler`` is exact."""
+FIGURE_SPACING = 5e-4
+"""Spacing [s] of the first samples between the nodes in :func:`least_over_time`."""
 DEFAULT_RAISE = math.pi / 4
 """Raise [rad] used when no obstacle asks for one."""
 TARGET_MARGIN = 1e-3
@@ -285,27 +291,41 @@ class AnalyticFigures:
 
 
 def figures_of(scenario: Scenario, trajectory: Trajectory) -> AnalyticFigures:
-    """The :class:`AnalyticFigures` of any trajectory under ``scenario``'s limits."""
-    x = trajectory.column("x")
+    """The :class:`AnalyticFigures` of any trajectory under ``scenario``'s limits, the rail
+    and the clearance least over time (:func:`least_over_time`)."""
     lo, hi = scenario.limits.rail
-    margin = float(np.min(np.minimum(x - lo, hi - x)))
+    margin = least_over_time(trajectory, lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]))
     peak = float(np.max(np.abs(trajectory.force)))
     shapes = scenario.obstacles.shapes()
     length = scenario.model.rod_length
     clearance = min(
-        (float(np.min(rod_distance(o, length, trajectory.states))) for o in shapes), default=None
+        (least_over_time(trajectory, lambda s, o=o: rod_distance(o, length, s)) for o in shapes),
+        default=None,
     )
     return AnalyticFigures(
         duration=trajectory.duration,
         max_abs_force=peak,
-        x_min=float(x.min()),
-        x_max=float(x.max()),
+        x_min=least_over_time(trajectory, lambda s: s[:, 0]),
+        x_max=-least_over_time(trajectory, lambda s: -s[:, 0]),
         rail_margin=margin,
         within_rail=margin >= 0.0,
         within_force_limit=peak <= scenario.limits.force,
         min_clearance=clearance,
         final_state=tuple(float(v) for v in trajectory.final),
     )
+
+
+def least_over_time(trajectory: Trajectory, function: Callable[[np.ndarray], np.ndarray]) -> float:
+    """Least of ``function(states (K, 4)) -> (K,)`` along the trajectory, between its nodes too:
+    sampled on the nodes and every :data:`FIGURE_SPACING`, then every 1/1000 of that around
+    the least sample (a rod's distance to a box has kinks, so a coarse grid alone misses a
+    little of the least clearance, linearly in its spacing)."""
+    t0, t1 = trajectory.t[0], trajectory.t[-1]
+    times = np.union1d(trajectory.t, np.arange(t0, t1, FIGURE_SPACING))
+    values = function(trajectory.state_at(times))
+    k = int(np.argmin(values))
+    around = np.linspace(times[max(k - 1, 0)], times[min(k + 1, times.size - 1)], 1001)
+    return float(min(values[k], np.min(function(trajectory.state_at(around)))))
 
 
 @dataclass(frozen=True)
@@ -320,14 +340,21 @@ class AnalyticSolution:
     raise_force : ``F1`` [N], held during the raise and the lowering.
     carry_force : ``(M+m) g tan(theta_t)`` [N]; with cart friction the carry applies
         ``B_c(dx)`` on top (see ``trajectory.force``).
-    figures : duration, peak force, rail excursion and margin, clearance.
+    scenario : the scenario it was computed for (for :attr:`figures`).
     """
 
     trajectory: Trajectory
     target_angle: float
     raise_force: float
     carry_force: float
-    figures: AnalyticFigures
+    scenario: Scenario = field(repr=False, compare=False)
+
+    @cached_property
+    def figures(self) -> AnalyticFigures:
+        """Duration, peak force, rail excursion and margin, clearance (:func:`figures_of`;
+        worked out when first asked for: a run's summary takes its own from the
+        verification)."""
+        return figures_of(self.scenario, self.trajectory)
 
     def phase(self, name: str) -> Phase:
         """The phase called ``name`` (``raise``, ``carry`` or ``lower``)."""
@@ -385,7 +412,7 @@ def _three_phases(scenario: Scenario) -> AnalyticSolution:
         target_angle=theta_t,
         raise_force=force,
         carry_force=(M + m) * g * math.tan(theta_t),
-        figures=figures_of(scenario, trajectory),
+        scenario=scenario,
     )
 
 

@@ -205,7 +205,7 @@ def test_dense_sampler_is_exact_between_nodes(
     model: CartPendulum, solution: AnalyticSolution
 ) -> None:
     trajectory = solution.trajectory
-    k = np.array([10, 200, trajectory.t.size - 40])
+    k = np.array([10, trajectory.t.size // 2, trajectory.t.size - 40])
     times = 0.5 * (trajectory.t[k] + trajectory.t[k + 1])
     expected = [
         integrate_interval(model, trajectory.states[i], trajectory.force[i], t - trajectory.t[i])
@@ -239,8 +239,11 @@ def test_default_raise_sweeps_through_the_post(
     assert solution.figures.min_clearance < 0.0
     post = default_scenario.obstacles.shapes()[0]
     length = default_scenario.model.rod_length
-    distance = rod_distance(post, length, solution.trajectory.states)
-    assert np.min(distance) == pytest.approx(solution.figures.min_clearance, abs=1e-15)
+    trajectory = solution.trajectory
+    fine = trajectory.state_at(np.linspace(trajectory.t[0], trajectory.t[-1], 40_001))
+    distance = rod_distance(post, length, fine)  # between the nodes too, every 24 us
+    assert np.min(distance) == pytest.approx(solution.figures.min_clearance, abs=1e-5)
+    assert np.min(distance) < np.min(rod_distance(post, length, trajectory.states)) - 1e-5
 
 
 def test_csv_round_trip(solution: AnalyticSolution) -> None:
