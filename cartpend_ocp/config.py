@@ -38,6 +38,9 @@ from cartpend_ocp.obstacles import Box, Circle, Obstacle, rod_distance
 from cartpend_ocp.problems import ScenarioError, explain, read_yaml_mapping, show
 from cartpend_ocp.trajectory import Trajectory
 
+YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+"""libyaml's safe dumper where PyYAML was built with it (the same text, 4x faster), else
+PyYAML's own."""
 MAGNITUDE = 1.0e6
 """Largest magnitude of any number in a scenario file (SI units): beyond it a value is a typo."""
 PositiveFloat = Annotated[float, Field(gt=0, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
@@ -433,7 +436,7 @@ class Scenario(_Strict):
 
     def to_yaml(self) -> str:
         """The resolved scenario as YAML text."""
-        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+        return yaml.dump(self.to_dict(), Dumper=YAML_DUMPER, sort_keys=False)
 
 
 def _boundary_problems(

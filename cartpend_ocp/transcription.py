@@ -456,6 +456,8 @@ def separating_lines(
     midway, so the lines are consistent with the states (feasible where the gap exceeds twice
     the margin). Returns (3 n_obstacles, N).
     """
+    if not obstacles:
+        return np.zeros((0, states.shape[0]))
     phi = np.linspace(0.0, 2 * np.pi, angles, endpoint=False)
     a = np.stack([np.cos(phi), np.sin(phi)])  # (2, A)
     x, theta = states[..., 0], states[..., 1]
