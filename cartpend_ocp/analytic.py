@@ -33,7 +33,6 @@ approximately the reverse of phase 1. The figures report what the trajectory act
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -51,7 +50,7 @@ DT = 0.005
 (about 85 us), so this sets most of the trajectory's cost (29 ms for Kelly's swing-up at 5 ms,
 61 ms at 2 ms); between the nodes its ``sampler`` is exact."""
 FIGURE_SPACING = 5e-4
-"""Spacing [s] of the first samples between the nodes in :func:`least_over_time`."""
+"""Spacing [s] of the first samples between the nodes in :func:`figures_of`."""
 DEFAULT_RAISE = math.pi / 4
 """Raise [rad] used when no obstacle asks for one."""
 TARGET_MARGIN = 1e-3
@@ -291,41 +290,31 @@ class AnalyticFigures:
 
 
 def figures_of(scenario: Scenario, trajectory: Trajectory) -> AnalyticFigures:
-    """The :class:`AnalyticFigures` of any trajectory under ``scenario``'s limits, the rail
-    and the clearance least over time (:func:`least_over_time`)."""
+    """The :class:`AnalyticFigures` of any trajectory under ``scenario``'s limits; the cart's
+    excursion, the rail margin and the clearance are least values over time, between the
+    nodes too (:meth:`Trajectory.least_over`, first every :data:`FIGURE_SPACING`)."""
+    t0, t1 = trajectory.t[0], trajectory.t[-1]
+    times = np.union1d(trajectory.t, np.arange(t0, t1, FIGURE_SPACING))
     lo, hi = scenario.limits.rail
-    margin = least_over_time(trajectory, lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]))
+    margin = trajectory.least_over(lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]), times)
     peak = float(np.max(np.abs(trajectory.force)))
     shapes = scenario.obstacles.shapes()
     length = scenario.model.rod_length
     clearance = min(
-        (least_over_time(trajectory, lambda s, o=o: rod_distance(o, length, s)) for o in shapes),
+        (trajectory.least_over(lambda s, o=o: rod_distance(o, length, s), times) for o in shapes),
         default=None,
     )
     return AnalyticFigures(
         duration=trajectory.duration,
         max_abs_force=peak,
-        x_min=least_over_time(trajectory, lambda s: s[:, 0]),
-        x_max=-least_over_time(trajectory, lambda s: -s[:, 0]),
+        x_min=trajectory.least_over(lambda s: s[:, 0], times),
+        x_max=-trajectory.least_over(lambda s: -s[:, 0], times),
         rail_margin=margin,
         within_rail=margin >= 0.0,
         within_force_limit=peak <= scenario.limits.force,
         min_clearance=clearance,
         final_state=tuple(float(v) for v in trajectory.final),
     )
-
-
-def least_over_time(trajectory: Trajectory, function: Callable[[np.ndarray], np.ndarray]) -> float:
-    """Least of ``function(states (K, 4)) -> (K,)`` along the trajectory, between its nodes too:
-    sampled on the nodes and every :data:`FIGURE_SPACING`, then every 1/1000 of that around
-    the least sample (a rod's distance to a box has kinks, so a coarse grid alone misses a
-    little of the least clearance, linearly in its spacing)."""
-    t0, t1 = trajectory.t[0], trajectory.t[-1]
-    times = np.union1d(trajectory.t, np.arange(t0, t1, FIGURE_SPACING))
-    values = function(trajectory.state_at(times))
-    k = int(np.argmin(values))
-    around = np.linspace(times[max(k - 1, 0)], times[min(k + 1, times.size - 1)], 1001)
-    return float(min(values[k], np.min(function(trajectory.state_at(around)))))
 
 
 @dataclass(frozen=True)

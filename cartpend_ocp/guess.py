@@ -90,7 +90,19 @@ def analytic_guess(scenario: Scenario) -> Trajectory:
     from cartpend_ocp.analytic import analytic_trajectory
 
     raw = analytic_trajectory(scenario).trajectory
-    return onto_rail(scenario, raw)
+    return onto_rail(scenario, raw.resample(_guess_grid(raw)))
+
+
+GUESS_STEP = 0.002
+"""Node spacing [s] of the analytic trajectory as the guess sees it (sampled exactly between
+its own nodes): the mapping onto the rail differentiates and integrates on these nodes."""
+
+
+def _guess_grid(trajectory: Trajectory) -> np.ndarray:
+    """Every :data:`GUESS_STEP` from the trajectory's start, its phase boundaries and end."""
+    t0, t1 = trajectory.t[0], trajectory.t[-1]
+    edges = [p.start for p in trajectory.phases] + [p.end for p in trajectory.phases]
+    return np.union1d(np.arange(t0, t1, GUESS_STEP), [*edges, t1])
 
 
 def onto_rail(scenario: Scenario, trajectory: Trajectory) -> Trajectory:

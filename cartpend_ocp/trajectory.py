@@ -19,6 +19,8 @@ from cartpend_ocp.model import FORCE_NAME, STATE_NAMES
 
 CSV_HEADER = ",".join(("t", *STATE_NAMES, FORCE_NAME))
 
+REFINE = 1000
+"""Samples per grid step around the least one in :meth:`Trajectory.least_over`."""
 StateSampler = Callable[[np.ndarray], np.ndarray]
 """Maps times (K,) [s] to states (K, 4)."""
 
@@ -109,6 +111,17 @@ class Trajectory:
         if self.sampler is not None:
             return np.asarray(self.sampler(times), dtype=float).reshape(times.size, 4)
         return _hermite(self.t, self.states, times)
+
+    def least_over(self, function: Callable[[np.ndarray], np.ndarray], times: np.ndarray) -> float:
+        """Least of ``function(states (K, 4)) -> (K,)`` along the trajectory: on ``times``
+        (increasing), then every 1/:data:`REFINE` of the steps on either side of the least
+        sample. A rod's distance to a box has kinks in time, so a grid alone misses a little
+        of the least clearance, in proportion to its spacing."""
+        times = np.asarray(times, dtype=float)
+        values = function(self.state_at(times))
+        k = int(np.argmin(values))
+        around = np.linspace(times[max(k - 1, 0)], times[min(k + 1, times.size - 1)], REFINE + 1)
+        return float(min(values[k], np.min(function(self.state_at(around)))))
 
     def resample(self, t: np.ndarray) -> Trajectory:
         """The trajectory on a new grid (force by zero-order hold, states interpolated)."""

@@ -57,10 +57,10 @@ class Verification:
     ----------
     max_defect : largest interval defect (inf-norm, SI units).
     interval_defects : (N,) defect of each interval.
-    min_clearance : least signed rod distance to any obstacle on the dense grid [m]
-        (``inf`` without obstacles).
-    rail_margin : least distance of the cart inside the rail on the dense grid [m];
-        negative by the largest excursion.
+    min_clearance : least signed rod distance to any obstacle, on the dense grid and refined
+        around its least sample (``inf`` without obstacles) [m].
+    rail_margin : least distance of the cart inside the rail, the same way [m]; negative by
+        the largest excursion.
     max_abs_force : peak ``|F|`` [N].
     boundary_error : largest error at the fixed start and goal components.
     duration : final minus initial time [s].
@@ -90,10 +90,10 @@ def verify(
     """Re-simulate ``trajectory`` interval by interval and check every limit densely."""
     model = scenario.model.to_model()
     defects = interval_defects(model, trajectory)
-    dense = trajectory.state_at(check_times(trajectory, tolerances))
-    clearance = least_clearance(scenario, dense)
-    rail = scenario.limits.rail
-    margin = float(np.min(np.minimum(dense[:, 0] - rail[0], rail[1] - dense[:, 0])))
+    times = check_times(trajectory, tolerances)
+    clearance = _least_clearance_over(scenario, trajectory, times)
+    lo, hi = scenario.limits.rail
+    margin = trajectory.least_over(lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]), times)
     peak = float(np.max(np.abs(trajectory.force)))
     boundary = boundary_error(scenario, trajectory)
     figures = {
@@ -139,6 +139,19 @@ def least_clearance(scenario: Scenario, states: np.ndarray) -> float:
     length = scenario.model.rod_length
     distances = [rod_distance(o, length, states) for o in scenario.obstacles.shapes()]
     return float(np.min(distances)) if distances else float("inf")
+
+
+def _least_clearance_over(scenario: Scenario, trajectory: Trajectory, times: np.ndarray) -> float:
+    """Least signed rod distance [m] to any obstacle along ``trajectory``, on ``times`` and
+    refined around each obstacle's least sample; ``inf`` without obstacles."""
+    length = scenario.model.rod_length
+    return min(
+        (
+            trajectory.least_over(lambda s, o=o: rod_distance(o, length, s), times)
+            for o in scenario.obstacles.shapes()
+        ),
+        default=float("inf"),
+    )
 
 
 def boundary_error(scenario: Scenario, trajectory: Trajectory) -> float:
