@@ -11,9 +11,9 @@ solves start near their optimum and start Ipopt's barrier parameter low
 Measured on the default obstacle course (one process, the same machine; iterations per mesh
 in brackets): N = 100 took 1.3 s to build and solve directly (76 iterations) and 0.9 s from
 N = 50 (56 + 26); N = 200 7.7 s (180) against 4.0 s (56 + 23 + 86); N = 400 28 s (321)
-against 7.5 s (56 + 23 + 79 + 38). In the benchmark's full run N = 400 took 35 s against
-12.8 s: how many iterations the finer meshes take varies with rounding, since they may move
-to a better optimum. Over nine variants of the course at N = 100 (masses, force limits, box
+against 7.5 s (56 + 23 + 79 + 38). In two full benchmark runs N = 400 took 35 and 39 s
+against 12.8 and 9.0 s: how many iterations the finer meshes take varies with rounding, since
+they may move to a better optimum. Over nine variants of the course at N = 100 (masses, force limits, box
 positions) the ladder was faster in seven, and its optima were within 2 % of the direct
 ones, better in four. Coarser first meshes (25 intervals) were faster still but too coarse
 for the course's pumping swing: five of nine variants ended in optima nearly twice as costly.
