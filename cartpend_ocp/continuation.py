@@ -198,9 +198,16 @@ def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
         failed = Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
         run.record(name, failed, 0.0, real=False)
         return None
-    meshes = coarse_meshes(run.scenario, guess)
+    return _solve(run, name, run.scenario, start, coarse_meshes(run.scenario, guess))
+
+
+def _solve(
+    run: Run, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...] = ()
+) -> Solution | None:
+    """Solve the real scenario from ``start`` by way of ``meshes`` (:mod:`cartpend_ocp.ladder`);
+    refine on a dense failure."""
     climb = solve_on_ladder(
-        run.scenario, start, name, run.tolerances, meshes=meshes, capped=run.clock.capped
+        scenario, start, name, run.tolerances, meshes=meshes, capped=run.clock.capped
     )
     run.attempts.extend(climb.attempts())
     solution = climb.solution
@@ -208,20 +215,6 @@ def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
         return None
     if solution.trajectory is not None:
         run.candidates.append(solution)
-    if converged(solution) and not solution.solved:
-        return _refined(run, name, solution)
-    return solution
-
-
-def _solve(run: Run, name: str, scenario: Scenario, start: Trajectory) -> Solution | None:
-    """Solve the real scenario from ``start`` on its own mesh; refine on a dense failure."""
-    capped = run.clock.capped(scenario)
-    if capped is None:
-        return None
-    began = time.perf_counter()
-    problem = DEFAULT_CACHE.problem(Structure.of(scenario))
-    solution = solve_problem(problem, capped, start, name, run.tolerances)
-    run.record(name, solution, time.perf_counter() - began)
     if converged(solution) and not solution.solved:
         return _refined(run, name, solution)
     return solution
