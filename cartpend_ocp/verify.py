@@ -33,8 +33,9 @@ class Tolerances:
     boundary : error at fixed start and goal components (SI units).
     samples : dense samples per interval, fewer where that would space them closer than
         ``spacing``.
-    spacing : the finest spacing [s] worth sampling (a trajectory with nodes every 2 ms,
-        like the analytic one, is not sampled 40 times finer than an optimal one).
+    spacing : the finest spacing [s] worth sampling (a trajectory with nodes every 5 ms,
+        like the analytic one, is not sampled 20 times finer than an optimal one; the least
+        clearance and rail margin are refined around their least sample anyway).
     """
 
     defect: float = 1e-4
