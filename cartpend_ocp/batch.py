@@ -291,8 +291,8 @@ def structure_key(scenario: Scenario) -> tuple:
     """What two runs must share for one built solver to serve both.
 
     The NLP's :class:`~cartpend_ocp.transcription.Structure` (mesh, degree, collocation,
-    obstacle kinds), JIT and the solver settings; everything else a run changes is a
-    parameter or a bound of the same NLP.
+    obstacle kinds, box form, friction or none), JIT and the solver settings; everything else
+    a run changes is a parameter or a bound of the same NLP.
     """
     from cartpend_ocp.transcription import Structure
 
