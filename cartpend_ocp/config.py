@@ -25,6 +25,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    PlainSerializer,
     PlainValidator,
     StrictBool,
     ValidationError,
@@ -297,7 +298,11 @@ class OcpConfig(_Strict):
     jit: StrictBool = False
     """compile the NLP functions to C (once per structure, cached on disk); off without a
     C compiler"""
-    coarse_meshes: Annotated[str | tuple[int, ...], PlainValidator(_coarse_meshes)] = "auto"
+    coarse_meshes: Annotated[
+        str | tuple[int, ...],
+        PlainValidator(_coarse_meshes),
+        PlainSerializer(lambda v: v if v == "auto" else list(v)),
+    ] = "auto"
     """interval counts solved first, coarsest first, each from the last and the scenario's
     mesh from the finest (:mod:`cartpend_ocp.ladder`): ``auto`` (with obstacles N / 2, N / 4...
     while at least 50), a list, or ``[]`` for a single solve"""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from pathlib import Path
 
 import pytest
@@ -73,6 +74,16 @@ def test_coarse_meshes_are_auto_or_a_list():
     assert parse_scenario(SMALL).ocp.coarse_meshes == "auto"
     assert parse_scenario(changed("ocp.coarse_meshes", [5, 10])).ocp.coarse_meshes == (5, 10)
     assert parse_scenario(changed("ocp.coarse_meshes", [])).ocp.coarse_meshes == ()
+
+
+@pytest.mark.parametrize("meshes", ["auto", [5, 10], []])
+def test_coarse_meshes_round_trip_without_warnings(meshes):
+    scenario = parse_scenario(changed("ocp.coarse_meshes", meshes))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # pydantic warns when it cannot serialise a value
+        text = scenario.to_yaml()
+    assert yaml.safe_load(text)["ocp"]["coarse_meshes"] == meshes
+    assert parse_scenario(yaml.safe_load(text)) == scenario
 
 
 def test_a_number_fixes_the_duration():
