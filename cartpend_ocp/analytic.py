@@ -41,7 +41,7 @@ import numpy as np
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.obstacles import Box, Obstacle, rod_distance
+from cartpend_ocp.obstacles import Box, Obstacle
 from cartpend_ocp.simulate import integrate_grid, simulate, state_event
 from cartpend_ocp.trajectory import Phase, Trajectory
 
@@ -295,15 +295,10 @@ def figures_of(scenario: Scenario, trajectory: Trajectory) -> AnalyticFigures:
     nodes too (:meth:`Trajectory.least_over`, first every :data:`FIGURE_SPACING`)."""
     t0, t1 = trajectory.t[0], trajectory.t[-1]
     times = np.union1d(trajectory.t, np.arange(t0, t1, FIGURE_SPACING))
-    lo, hi = scenario.limits.rail
-    margin = trajectory.least_over(lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]), times)
+    margin = trajectory.least_rail_margin(scenario.limits.rail, times)
     peak = float(np.max(np.abs(trajectory.force)))
     shapes = scenario.obstacles.shapes()
-    length = scenario.model.rod_length
-    clearance = min(
-        (trajectory.least_over(lambda s, o=o: rod_distance(o, length, s), times) for o in shapes),
-        default=None,
-    )
+    clearance = trajectory.least_clearance(shapes, scenario.model.rod_length, times)
     return AnalyticFigures(
         duration=trajectory.duration,
         max_abs_force=peak,
@@ -312,7 +307,7 @@ def figures_of(scenario: Scenario, trajectory: Trajectory) -> AnalyticFigures:
         rail_margin=margin,
         within_rail=margin >= 0.0,
         within_force_limit=peak <= scenario.limits.force,
-        min_clearance=clearance,
+        min_clearance=clearance if shapes else None,
         final_state=tuple(float(v) for v in trajectory.final),
     )
 

@@ -36,6 +36,9 @@ RAISED_WEIGHT = 20.0
 """How strongly :func:`onto_rail` concentrates the cart's travel where the pendulum is raised."""
 PASS_MARGIN = 0.3
 """Extra swing amplitude [rad] of :func:`pumping_guess` beyond what clears the obstacles."""
+GUESS_STEP = 0.002
+"""Node spacing [s] of the analytic trajectory as the guess sees it (sampled exactly between
+its own nodes): the mapping onto the rail differentiates and integrates on these nodes."""
 
 
 def make_guess(scenario: Scenario, guess: Trajectory | str | None = None) -> Trajectory:
@@ -91,11 +94,6 @@ def analytic_guess(scenario: Scenario) -> Trajectory:
 
     raw = analytic_trajectory(scenario).trajectory
     return onto_rail(scenario, raw.resample(_guess_grid(raw)))
-
-
-GUESS_STEP = 0.002
-"""Node spacing [s] of the analytic trajectory as the guess sees it (sampled exactly between
-its own nodes): the mapping onto the rail differentiates and integrates on these nodes."""
 
 
 def _guess_grid(trajectory: Trajectory) -> np.ndarray:

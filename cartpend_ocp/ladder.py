@@ -13,11 +13,11 @@ in brackets): N = 100 took 1.3 s to build and solve directly (76 iterations) and
 N = 50 (56 + 26); N = 200 7.7 s (180) against 4.0 s (56 + 23 + 86); N = 400 28 s (321)
 against 7.5 s (56 + 23 + 79 + 38). In two full benchmark runs N = 400 took 35 and 39 s
 against 12.8 and 9.0 s: how many iterations the finer meshes take varies with rounding, since
-they may move to a better optimum. Over nine variants of the course at N = 100 (masses, force limits, box
-positions) the ladder was faster in seven, and its optima were within 2 % of the direct
-ones, better in four. Coarser first meshes (25 intervals) were faster still but too coarse
-for the course's pumping swing: five of nine variants ended in optima nearly twice as costly.
-Hence :data:`COARSEST`.
+they may move to a better optimum. Over nine variants of the course at N = 100 (masses,
+force limits, box positions) the ladder was faster in seven, and its optima were within 2 %
+of the direct ones, better in four. Coarser first meshes (25 intervals) were faster still
+but too coarse for the course's pumping swing: five of nine variants ended in optima nearly
+twice as costly. Hence :data:`COARSEST`.
 
 A coarse solve that does not converge ends the climb: the fine mesh is then solved from the
 warm start itself, as without a ladder (the coarse solves' time is still counted).

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cartpend_ocp.model import FORCE_NAME, STATE_NAMES
+from cartpend_ocp.obstacles import rod_distance
 
 CSV_HEADER = ",".join(("t", *STATE_NAMES, FORCE_NAME))
 
@@ -122,6 +123,23 @@ class Trajectory:
         k = int(np.argmin(values))
         around = np.linspace(times[max(k - 1, 0)], times[min(k + 1, times.size - 1)], REFINE + 1)
         return float(min(values[k], np.min(function(self.state_at(around)))))
+
+    def least_clearance(self, obstacles: tuple, rod_length: float, times: np.ndarray) -> float:
+        """Least signed distance [m] of the rod (pivot to bob, ``rod_length`` [m]) to any of
+        ``obstacles`` (:mod:`cartpend_ocp.obstacles`) by :meth:`least_over`; inf without any."""
+        return min(
+            (
+                self.least_over(lambda s, o=o: rod_distance(o, rod_length, s), times)
+                for o in obstacles
+            ),
+            default=float("inf"),
+        )
+
+    def least_rail_margin(self, rail: tuple[float, float], times: np.ndarray) -> float:
+        """Least distance [m] of the cart inside ``rail`` by :meth:`least_over`; negative by
+        the largest excursion."""
+        lo, hi = rail
+        return self.least_over(lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]), times)
 
     def resample(self, t: np.ndarray) -> Trajectory:
         """The trajectory on a new grid (force by zero-order hold, states interpolated)."""

@@ -15,7 +15,6 @@ import numpy as np
 
 from cartpend_ocp.config import Scenario
 from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.obstacles import rod_distance
 from cartpend_ocp.simulate import integrate_intervals
 from cartpend_ocp.trajectory import Trajectory
 
@@ -92,9 +91,9 @@ def verify(
     model = scenario.model.to_model()
     defects = interval_defects(model, trajectory)
     times = check_times(trajectory, tolerances)
-    clearance = _least_clearance_over(scenario, trajectory, times)
-    lo, hi = scenario.limits.rail
-    margin = trajectory.least_over(lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]), times)
+    length = scenario.model.rod_length
+    clearance = trajectory.least_clearance(scenario.obstacles.shapes(), length, times)
+    margin = trajectory.least_rail_margin(scenario.limits.rail, times)
     peak = float(np.max(np.abs(trajectory.force)))
     boundary = boundary_error(scenario, trajectory)
     figures = {
@@ -133,26 +132,6 @@ def check_times(trajectory: Trajectory, tolerances: Tolerances = DEFAULT_TOLERAN
     start = np.repeat(t[:-1], counts)
     offset = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
     return np.append(start + np.repeat(h / counts, counts) * offset, t[-1])
-
-
-def least_clearance(scenario: Scenario, states: np.ndarray) -> float:
-    """Least signed rod distance [m] to any obstacle over states (K, 4); ``inf`` if none."""
-    length = scenario.model.rod_length
-    distances = [rod_distance(o, length, states) for o in scenario.obstacles.shapes()]
-    return float(np.min(distances)) if distances else float("inf")
-
-
-def _least_clearance_over(scenario: Scenario, trajectory: Trajectory, times: np.ndarray) -> float:
-    """Least signed rod distance [m] to any obstacle along ``trajectory``, on ``times`` and
-    refined around each obstacle's least sample; ``inf`` without obstacles."""
-    length = scenario.model.rod_length
-    return min(
-        (
-            trajectory.least_over(lambda s, o=o: rod_distance(o, length, s), times)
-            for o in scenario.obstacles.shapes()
-        ),
-        default=float("inf"),
-    )
 
 
 def boundary_error(scenario: Scenario, trajectory: Trajectory) -> float:
