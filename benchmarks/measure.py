@@ -76,9 +76,9 @@ def build_and_solve(scenario: Scenario, guess: str = "linear") -> dict[str, Any]
     cache = SolverCache()
     begin = time.perf_counter()
     start = make_guess(scenario, guess)
-    solution = solve_on_ladder(scenario, start, guess, cache=cache).solution
+    meshes = coarse_meshes(scenario, guess)
+    solution = solve_on_ladder(scenario, start, guess, meshes=meshes, cache=cache).solution
     wall = time.perf_counter() - begin
-    meshes = coarse_meshes(scenario)
     return {
         **figures(solution),
         "build_seconds": solution.build_seconds,
