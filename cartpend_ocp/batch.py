@@ -11,8 +11,9 @@ its group one after another, so its imports and its built solver (the per-proces
 :mod:`cartpend_ocp.solvers`) serve them all; a free worker joins the group with the fewest
 workers on it, so a large group is shared by every worker. A worker that crashes, is killed or
 overruns the timeout fails its run alone and is replaced by a fresh one for the rest.
-With ``scheduler`` the same runs go to a Dask distributed cluster instead, one task (and one
-fresh worker process) per run.
+With ``scheduler`` the same runs go to a Dask distributed cluster instead, one task per run,
+submitted group by group; each Dask worker produces its tasks in worker processes of its own,
+reused task after task (one per Dask thread) unless ``reuse_workers`` is False.
 
 With ``warm_start="neighbour"`` (opt-in) each structure group is cut, in sweep order, into
 neighbour chains of ``chain_length`` consecutive runs (:func:`neighbour_chains`: fixed by the
@@ -24,11 +25,12 @@ So the results do not depend on ``workers``; they may differ, within the solver'
 alone. A run's ``summary.json`` says which start was used (``warm_start`` and ``attempts``;
 the run block's ``chain``). A run resumed or retried is solved with the chain's runs still to
 do: a run whose predecessors are already complete has no neighbour and starts from its own
-warm start. On Dask there are no chains (one process per run).
+warm start. On Dask there are no chains (the scheduler places each run).
 """
 
 from __future__ import annotations
 
+import atexit
 import csv
 import io
 import json
@@ -47,7 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.config import Scenario
-from cartpend_ocp.isolate import IsolatedRun, Task, Worker, run_isolated
+from cartpend_ocp.isolate import IsolatedRun, Task, Worker, WorkerPool, run_isolated
 from cartpend_ocp.rundir import (
     SolveFn,
     clean_stale,
@@ -198,7 +200,7 @@ def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) 
     """Solve ``todo`` (here by ``chains``); True when interrupted (Ctrl-C or SIGTERM)."""
     try:
         if client is not None:
-            _run_dask(todo, out, client, tasks, timeout, report)
+            _run_dask(todo, out, client, tasks, timeout, report, reuse)
         else:
             _run_local(todo, out, workers, tasks, timeout, report, reuse, chains)
     except KeyboardInterrupt:
@@ -216,7 +218,7 @@ def _check_warm_start(warm_start, chain_length, solve_fn, reuse, scheduler) -> b
     if chain_length < 1:
         raise ValueError(f"chain_length: must be at least 1, got {chain_length}")
     if scheduler:
-        raise ValueError("warm_start='neighbour': not on Dask (a fresh process per run)")
+        raise ValueError("warm_start='neighbour': not on Dask (the scheduler places each run)")
     if solve_fn is not None or not reuse:
         raise ValueError("warm_start='neighbour' needs the default solver and reuse_workers")
     return chain_length > 1
@@ -420,10 +422,13 @@ def _run_local(
                     slot.key, slot.chain = plan.take(slot.key, attended)
                 if slot.job is None and slot.busy:
                     slot.begin(tasks, out, timeout, reuse)
+            finished = False
             for slot in slots:
                 if slot.job is not None and (outcome := slot.finish(out)) is not None:
                     report(outcome)
-            _await_reply([slot.job[1] for slot in slots if slot.job is not None])
+                    finished = True
+            if not finished:  # a freed slot starts its next run before anything waits
+                _await_reply([slot.job[1] for slot in slots if slot.job is not None])
         graceful = True
     finally:
         for slot in slots:
@@ -471,10 +476,10 @@ def connect(address: str, timeout: str | None = None) -> Any:
         raise SchedulerError(f"--scheduler {address}: cannot connect ({err})") from None
 
 
-def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, report) -> None:
+def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, report, reuse):
     distributed = import_distributed()
     stop = f"cartpend-ocp-stop-{secrets.token_hex(4)}"
-    futures = {_submit(client, run, tasks, timeout, stop): run for run in todo}
+    futures = {_submit(client, run, tasks, timeout, stop, reuse): run for run in _grouped(todo)}
     try:
         for future in distributed.as_completed(list(futures), loop=client.loop):
             report(_receive(futures[future], future, out))
@@ -482,6 +487,14 @@ def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, r
         distributed.Event(stop, client=client).set()
         client.cancel(list(futures))
         raise
+
+
+def _grouped(runs: list[Run]) -> list[Run]:
+    """``runs`` group by group (:func:`structure_key`), the groups in order of first run."""
+    keys = [structure_key(run.scenario) for run in runs]
+    first = {key: i for i, key in reversed(list(enumerate(keys)))}
+    order = sorted(range(len(runs)), key=lambda i: first[keys[i]])
+    return [runs[i] for i in order]
 
 
 def import_distributed() -> Any:
@@ -495,11 +508,16 @@ def import_distributed() -> Any:
     return distributed
 
 
-def _submit(client: Any, run: Run, tasks: _Tasks, timeout: float | None, stop: str) -> Any:
+def _submit(client: Any, run: Run, tasks: _Tasks, timeout, stop: str, reuse: bool) -> Any:
     blob = pickle.dumps(tasks(run))
-    args = (run.scenario.to_dict(), blob, list(sys.path), timeout, stop)
+    args = (run.scenario.to_dict(), blob, list(sys.path), timeout, stop, reuse)
     key = f"cartpend-ocp-{run.name}-{secrets.token_hex(4)}"
     return client.submit(remote_run, *args, key=key, pure=False, retries=0)
+
+
+REMOTE_WORKERS = WorkerPool(RECYCLE)
+"""In a Dask worker process: the worker processes its runs are produced in, reused."""
+atexit.register(REMOTE_WORKERS.close)
 
 
 def remote_run(
@@ -508,12 +526,20 @@ def remote_run(
     sys_path: list[str],
     timeout: float | None,
     stop: str | None = None,
+    reuse: bool = True,
 ) -> dict[str, bytes]:
-    """On a Dask worker: produce one run in a worker process; returns its files (:func:`pack`)."""
+    """On a Dask worker: produce one run in a worker process; returns its files (:func:`pack`).
+
+    With ``reuse`` the worker process is one of :data:`REMOTE_WORKERS` (kept by this Dask
+    worker for its later runs), else a fresh one for this run alone.
+    """
     stage = Path(tempfile.mkdtemp(prefix="cartpend-ocp-run-"))
     try:
         check = _stop_flag(stop)
-        run_isolated(stage, scenario, task, sys_path=sys_path, timeout=timeout, stop=check)
+        pool = REMOTE_WORKERS if reuse else None
+        run_isolated(
+            stage, scenario, task, sys_path=sys_path, timeout=timeout, stop=check, pool=pool
+        )
         return pack(stage)
     finally:
         shutil.rmtree(stage, ignore_errors=True)

@@ -28,6 +28,7 @@ import contextlib
 import functools
 import os
 import pickle
+import select
 import shutil
 import signal
 import struct
@@ -253,6 +254,47 @@ class IsolatedRun:
         )
 
 
+class WorkerPool:
+    """Idle worker processes of this process, each lent to one caller at a time.
+
+    A Dask worker keeps one (:func:`cartpend_ocp.batch.remote_run`): its runs then share a
+    worker process's imports and built solvers as a local batch's do, and a Dask worker with
+    several threads gets a worker process per thread. A worker is lent again only while it
+    lives and has produced fewer than ``recycle`` runs.
+    """
+
+    def __init__(self, recycle: int):
+        self.recycle = recycle
+        self._idle: list[Worker] = []
+        self._lock = threading.Lock()
+
+    def take(self, sys_path: list[str] | None) -> Worker:
+        """An idle live worker (its ``sys_path`` set), else a fresh one."""
+        with self._lock:
+            while self._idle:
+                worker = self._idle.pop()
+                if worker.alive:
+                    worker.sys_path = sys_path
+                    return worker
+                worker.kill()
+        return Worker(sys_path).start()
+
+    def give(self, worker: Worker) -> None:
+        """Take back a worker whose run finished; a spent or dead one is closed."""
+        if not worker.alive or worker.runs >= self.recycle:
+            worker.close()
+            return
+        with self._lock:
+            self._idle.append(worker)
+
+    def close(self) -> None:
+        """Close every idle worker."""
+        with self._lock:
+            idle, self._idle = self._idle, []
+        for worker in idle:
+            worker.close()
+
+
 def run_isolated(
     stage: Path,
     scenario: dict[str, Any],
@@ -261,26 +303,33 @@ def run_isolated(
     sys_path: list[str] | None = None,
     timeout: float | None = None,
     stop: Callable[[], bool] | None = None,
+    pool: WorkerPool | None = None,
 ) -> dict[str, Any]:
-    """Produce one run in ``stage`` in a fresh worker process and wait for it; its summary.
+    """Produce one run in ``stage`` in a worker process and wait for it; its summary.
 
-    ``stop``, polled about once a second, kills the worker when it returns true.
+    The worker is a fresh one for this run alone, or one of ``pool``'s, given back to it if
+    the run finished (one that crashed, was killed or timed out is not). ``stop``, polled about
+    once a second, kills the worker when it returns true.
     """
-    run = IsolatedRun(stage, timeout).start(task, sys_path)
+    worker = pool.take(sys_path) if pool is not None else None
+    run = IsolatedRun(stage, timeout).start(task, sys_path, worker=worker)
     try:
         _wait(run, stop)
     except BaseException:
         run.kill()
         raise
     summary = run.settle(scenario)
-    run.worker.close()
+    if pool is not None and run.done:
+        pool.give(run.worker)
+    else:
+        run.worker.close()
     return summary
 
 
 def _wait(run: IsolatedRun, stop: Callable[[], bool] | None) -> None:
     last = time.monotonic()
     while not run.poll():
-        time.sleep(0.05)
+        select.select([run.process.stdout], [], [], 0.05)  # wakes at the worker's reply
         if stop is not None and time.monotonic() - last > 1.0:
             last = time.monotonic()
             if stop():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import logging
@@ -137,6 +138,24 @@ def test_a_worker_goes_on_after_a_raise_and_is_replaced_after_a_crash(tmp_path: 
     assert pid[0.1] == pid[0.15] != pid[0.25]  # went on after the raise, fresh after the crash
     assert "exited with code 3" in by_mass[0.2].summary["run"]["error"]["message"]
     assert "injected failure" not in (by_mass[0.15].path / "solve.log").read_text()
+
+
+def test_a_freed_worker_starts_its_next_run_before_the_supervisor_waits(
+    tmp_path: Path, monkeypatch
+):
+    from cartpend_ocp import batch
+
+    started, waits = [], []
+    begin, wait = batch._Slot.begin, batch._await_reply
+    monkeypatch.setattr(batch._Slot, "begin", lambda self, *a: (started.append(1), begin(self, *a)))
+    monkeypatch.setattr(
+        batch, "_await_reply", lambda jobs: (waits.append((len(started), len(jobs))), wait(jobs))
+    )
+    path = sweep_file(tmp_path, "busy", {"model.pendulum_mass": [0.1, 0.15, 0.2, 0.25, 0.3]})
+    result = run_batch(collect_runs([path]), tmp_path / "out", 2, solve_fn=real_solve, plots=False)
+    assert result.all_solved and len(started) == 5
+    # while runs are left to start, the supervisor waits only with both workers busy
+    assert waits and all(jobs == 2 for begun, jobs in waits if begun < 5)
 
 
 def test_each_run_keeps_its_own_output_and_ipopt_log(tmp_path: Path):
@@ -311,17 +330,30 @@ def test_ctrl_c_stops_cleanly_keeps_finished_runs_and_a_restart_completes(
 
 
 # --- Dask ----------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def cluster():
+@contextlib.contextmanager
+def local_cluster(workers: int, dashboard: str | None = None):
+    """A Dask cluster of ``workers`` worker processes of one thread each, on this machine."""
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(
-        n_workers=2,
+        n_workers=workers,
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address=dashboard,
         silence_logs=logging.ERROR,
     ) as local:
+        yield local
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with local_cluster(2) as local:
+        yield local
+
+
+@pytest.fixture(scope="module")
+def one_worker_cluster():
+    with local_cluster(1, ":0") as local:  # the other cluster holds the default port
         yield local
 
 
@@ -358,3 +390,41 @@ def test_a_failure_on_dask_is_recorded_and_the_batch_goes_on(cluster, tmp_path: 
     assert outcome.status == "failed"
     assert outcome.summary["run"]["error"]["message"] == "ValueError: injected failure in fails"
     assert json.loads((outcome.path / "summary.json").read_text())["status"] == "failed"
+
+
+def on_one_dask_worker(cluster, folder: Path, masses: list[float], solve_fn, **kwargs):
+    """Outcomes by pendulum mass of a sweep over ``masses`` on ``cluster``'s one worker."""
+    path = sweep_file(folder, "masses", {"model.pendulum_mass": masses})
+    result = run_batch(
+        collect_runs([path]),
+        folder / "out",
+        solve_fn=solve_fn,
+        plots=False,
+        scheduler=cluster.scheduler_address,
+        **kwargs,
+    )
+    return {o.run.swept["model.pendulum_mass"]: o for o in result.outcomes}
+
+
+@pytest.mark.parametrize("reuse", [True, False])
+def test_a_dask_worker_reuses_its_worker_process_unless_told_not_to(
+    one_worker_cluster, reuse: bool, tmp_path: Path
+):
+    masses = [0.1, 0.15, 0.2]
+    by_mass = on_one_dask_worker(
+        one_worker_cluster, tmp_path, masses, real_solve, reuse_workers=reuse
+    )
+    assert all(o.status == "solved" for o in by_mass.values())
+    pids = {o.summary["run"]["pid"] for o in by_mass.values()}
+    assert len(pids) == (1 if reuse else 3)
+
+
+def test_a_dask_worker_goes_on_after_a_raise_and_is_replaced_after_a_crash(
+    one_worker_cluster, tmp_path: Path
+):
+    masses = [0.1, 0.15, 0.2, 0.25]  # raises, solved, the worker exits, solved
+    by_mass = on_one_dask_worker(one_worker_cluster, tmp_path, masses, misbehaving_solve)
+    assert [by_mass[m].status for m in masses] == ["failed", "solved", "failed", "solved"]
+    pid = {m: by_mass[m].summary["run"]["pid"] for m in masses}
+    assert pid[0.1] == pid[0.15] != pid[0.25]  # went on after the raise, fresh after the crash
+    assert "exited with code 3" in by_mass[0.2].summary["run"]["error"]["message"]
