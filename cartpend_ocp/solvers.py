@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import ctypes
+import functools
 import hashlib
 import json
 import os
@@ -61,6 +63,14 @@ change Ipopt's path and its iteration count either way. MUMPS' workspace is its 
 fell from about 1.5 to 1.3 s, nearly all of it system time spent mapping the larger workspace
 at every factorisation. Ipopt doubles the figure and refactorises if a factorisation ever
 needs more."""
+BLAS_LIBRARIES = (
+    "libcasadi-tp-openblas.so.0",
+    "libcasadi-tp-openblas.0.dylib",
+    "libcasadi-tp-openblas.dll",
+)
+"""The OpenBLAS shipped with CasADi (MUMPS' dense kernels), by the name MUMPS links it under."""
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+"""Environment variables that set OpenBLAS' thread count: when one is set it is obeyed."""
 COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
 """C compiler flags of the JIT libraries."""
 
@@ -143,6 +153,7 @@ def build_solver(
 ) -> BuiltSolver:
     """Build an Ipopt solver for ``problem`` (see the module docstring)."""
     start = time.perf_counter()
+    single_threaded_blas()
     log_path = _log_path()
     warm_options = WARM_START_OPTIONS if warm else {}
     options = {**LINEAR_SOLVER_OPTIONS, **ipopt, **warm_options, "output_file": log_path}
@@ -154,6 +165,30 @@ def build_solver(
     settings = {"ipopt": options, "print_time": False, "error_on_fail": False, **functions}
     solver = ca.nlpsol("ocp", "ipopt", problem.nlp, settings)
     return BuiltSolver(problem, solver, log_path, time.perf_counter() - start, library)
+
+
+@functools.cache
+def single_threaded_blas() -> bool:
+    """Run CasADi's OpenBLAS on one thread (once per process); True when it was set here.
+
+    The dense fronts MUMPS factorises in these banded KKT systems are small, and OpenBLAS'
+    further threads mostly wait for work, spinning in the kernel: the obstacle course at
+    N = 200 took 8.5 CPU seconds, 5.8 of them system time, with OpenBLAS' default of a thread
+    per core, and 6.5 CPU seconds (0.03 system) with one, in the same wall time or less; a
+    second solve on the other core (a batch, a Dask worker) no longer competes with them. A
+    count set in the environment (:data:`BLAS_THREAD_VARIABLES`) is left as it is.
+    """
+    if any(os.environ.get(name) for name in BLAS_THREAD_VARIABLES):
+        return False
+    folder = Path(ca.__file__).parent
+    for name in BLAS_LIBRARIES:
+        if (folder / name).exists():
+            try:
+                ctypes.CDLL(str(folder / name)).openblas_set_num_threads(1)
+            except (OSError, AttributeError):  # not loadable, or not an OpenBLAS after all
+                return False
+            return True
+    return False
 
 
 # --- JIT ---------------------------------------------------------------------------------------

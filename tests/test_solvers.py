@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -133,3 +134,44 @@ def test_a_process_leaves_no_ipopt_log_behind(tmp_path):
     env = {**os.environ, "TMPDIR": str(tmp_path)}
     subprocess.run([sys.executable, "-c", script], check=True, env=env, timeout=120)
     assert not list(tmp_path.glob("ipopt-*.txt"))
+
+
+_BLAS_THREADS = (
+    "import ctypes, json\n"
+    "from pathlib import Path\n"
+    "import casadi as ca\n"
+    "from cartpend_ocp.config import load_scenario\n"
+    "from cartpend_ocp.optimise import solve_scenario\n"
+    "blas = ctypes.CDLL(str(Path(ca.__file__).parent / 'libcasadi-tp-openblas.so.0'))\n"
+    "before = blas.openblas_get_num_threads()\n"
+    f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"
+    "s = s.with_changes(ocp={'intervals': 20})\n"
+    "assert 'EXIT' in solve_scenario(s, guess='linear', continuation=False).log\n"
+    "maps = [line.split()[-1] for line in open('/proc/self/maps') if 'openblas' in line]\n"
+    "print(json.dumps([before, blas.openblas_get_num_threads(), sorted(set(maps))]))\n"
+)
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux"), reason="reads CasADi's Linux OpenBLAS and /proc"
+)
+@pytest.mark.parametrize("variable", [None, "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"])
+def test_casadis_blas_runs_on_one_thread_unless_the_environment_says(variable):
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+    }
+    if variable is not None:
+        env[variable] = "2"
+    out = subprocess.run(
+        [sys.executable, "-c", _BLAS_THREADS], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    before, after, loaded = json.loads(out.stdout.strip().splitlines()[-1])
+    casadi_blas = [path for path in loaded if "libcasadi-tp-openblas" in path]
+    assert len(casadi_blas) == 1  # the library MUMPS uses is the one set
+    if variable is not None:
+        assert before == after == 2
+    elif before == 1:
+        pytest.skip("one core: OpenBLAS starts on one thread anyway")
+    else:
+        assert after == 1
