@@ -87,7 +87,7 @@ def markdown(r: dict[str, Any]) -> str:
         "## Batch throughput\n",
         throughput_table(r["throughput"]),
         "## cartpend-ocp batch throughput\n",
-        batch_table(r.get("batch", [])),
+        batch_table(r.get("batch", []) + r.get("dask", [])),
         "## Time to accuracy (Kelly, verified interval defect < 1e-6)\n",
         accuracy_table(r["accuracy"]),
     ]
@@ -232,6 +232,7 @@ BATCH_MODE_NAMES = {
     "rebuild": "a process per run",
     "reuse": "workers reused per structure",
     "neighbour": "reused + --warm-start neighbour",
+    "dask": "on Dask (--scheduler), workers reused",
 }
 
 
@@ -251,14 +252,16 @@ def _speed_up(rows: list[dict[str, Any]], row: dict[str, Any], key: str) -> str:
     return f"{wall:.2f}x / {nlp:.2f}x"
 
 
+def _sweep_cells(row: dict[str, Any]) -> list[Any]:
+    """A throughput row's first cells: case, N, runs, workers."""
+    return [row["case"], row["intervals"], row["runs"], row["workers"]]
+
+
 def throughput_table(rows: list[dict[str, Any]]) -> str:
     """Runs per second by workers and mode, and the gain over rebuilding per run."""
     body = [
         [
-            row["case"],
-            row["intervals"],
-            row["runs"],
-            row["workers"],
+            *_sweep_cells(row),
             MODE_NAMES[_mode(row)],
             f"{row['seconds']:.2f}",
             f"{row['runs_per_second']:.1f}",
@@ -289,10 +292,7 @@ def batch_table(rows: list[dict[str, Any]]) -> str:
     """``run_batch`` runs per second by workers and mode, and the gain over a process per run."""
     body = [
         [
-            row["case"],
-            row["intervals"],
-            row["runs"],
-            row["workers"],
+            *_sweep_cells(row),
             BATCH_MODE_NAMES[_mode(row)],
             row["processes"],
             f"{row['seconds']:.1f}",
@@ -314,7 +314,10 @@ def batch_table(rows: list[dict[str, Any]]) -> str:
         "directory (analytic trajectory, solve with the default continuation, verification, "
         "comparison, files); `seconds` includes starting the worker processes. The wall time "
         "of a run is mostly its post-processing (analytic comparison, verification), not its "
-        "build and solve.\n"
+        "build and solve. *On Dask*: the same with `scheduler=` a `LocalCluster` of "
+        "single-threaded worker processes on this machine, started before the clock; each "
+        "Dask worker produces its runs in worker processes of its own, reused run after run "
+        "(`isolate.WorkerPool`); compared with the local process per run.\n"
     )
     return _table(header, body) + "\n" + note
 
@@ -336,7 +339,8 @@ def accuracy_table(rows: list[dict[str, Any]]) -> str:
 def targets(r: dict[str, Any]) -> str:
     """Each target of issue 6, met or not, with the measured numbers."""
     checks = list(_target_checks(r))
-    body = [[name, "met" if ok else "NOT met", text] for name, ok, text in checks]
+    status = {True: "met", False: "NOT met", None: "reference"}
+    body = [[name, status[ok], text] for name, ok, text in checks]
     return _table(["target", "", "measured"], body)
 
 
@@ -360,6 +364,25 @@ def _target_checks(r: dict[str, Any]):
     yield from _throughput_checks(r["throughput"])
     if r.get("batch"):
         yield from _throughput_checks(r["batch"], "cartpend-ocp batch: ", MODES_OF_BATCH)
+    dask = {row["workers"]: row for row in r.get("dask", [])}
+    if 1 in dask and (base := _local_rebuild(r, 1)):
+        gain = dask[1]["runs_per_second"] / base["runs_per_second"]
+        name = "cartpend-ocp batch on Dask: workers reused >= 4x faster than a process per run"
+        yield name, gain >= 4, f"{gain:.2f}x per run (wall)"
+    if 1 in dask and 2 in dask:
+        parallel = dask[2]["runs_per_second"] / dask[1]["runs_per_second"]
+        name = "cartpend-ocp batch on Dask: 2 workers >= 1.7x the throughput of 1"
+        yield name, parallel >= 1.7, f"{parallel:.2f}x"
+    if r.get("parallel_capacity"):
+        capacity = r["parallel_capacity"]["ratio"]
+        name = "the machine itself: 2 processes of a pure-Python loop vs 1 (2 workers' ceiling)"
+        yield name, None, f"{capacity:.2f}x"
+
+
+def _local_rebuild(r: dict[str, Any], workers: int) -> dict[str, Any] | None:
+    """The local batch's row of a process per run with ``workers`` workers."""
+    rows = [x for x in r.get("batch", []) if x["workers"] == workers and _mode(x) == "rebuild"]
+    return rows[0] if rows else None
 
 
 def _course_checks(r: dict[str, Any]):

@@ -6,7 +6,8 @@ warm starts (analytic, straight line, neighbouring solution, mesh continuation),
 throughput of a one-structure sweep with 1 and 2 workers rebuilding the solver per run, reusing
 it, and reusing it with each run warm-started from its neighbour in the sweep,
 ``cartpend-ocp batch``'s own throughput (run_batch: a process per run, worker processes reused
-per structure, and those with ``--warm-start neighbour``), and the least solve time reaching a
+per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), the
+machine's own ceiling for two workers, and the least solve time reaching a
 verified interval defect below 1e-6 per collocation degree.
 Writes ``results.json`` and ``results.md`` (default: beside this file).
 """
@@ -101,6 +102,8 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
             for mode in suites.MODES
             for w in (1, 2)
         ],
+        "dask": lambda: suites.dask_throughput(plan["batch_runs"], plan["sweep_intervals"]),
+        "parallel_capacity": suites.parallel_capacity,
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
     }
     for name, step in steps.items():

@@ -205,11 +205,14 @@ def _sweep_chain(item) -> list[dict[str, Any]]:
 
 
 def batch_throughput(
-    case: str, runs: int, intervals: int, workers: int, mode: str
+    case: str, runs: int, intervals: int, workers: int, mode: str, dask: bool = False
 ) -> dict[str, Any]:
     """Runs per second of ``cartpend-ocp batch``'s own :func:`run_batch` on a one-structure
     sweep (no plots): ``rebuild`` a fresh process per run; ``reuse`` worker processes reused
-    per structure; ``neighbour`` that and ``warm_start="neighbour"`` (chains of the sweep)."""
+    per structure; ``neighbour`` that and ``warm_start="neighbour"`` (chains of the sweep).
+    With ``dask`` on a local Dask cluster of ``workers`` single-threaded worker processes,
+    started (and its workers' imports done) before the clock starts."""
+    import contextlib
     import tempfile
     from pathlib import Path
 
@@ -218,11 +221,13 @@ def batch_throughput(
     scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
     named = [s.model_copy(update={"name": f"{case}-{i:03d}"}) for i, s in enumerate(scenarios)]
     start = "neighbour" if mode == "neighbour" else "own"
-    with tempfile.TemporaryDirectory() as out:
+    cluster = _dask_cluster(workers) if dask else contextlib.nullcontext()
+    with tempfile.TemporaryDirectory() as out, cluster as local:
+        scheduler = local.scheduler_address if dask else None
         begin = time.perf_counter()
         result = run_batch(
             named, Path(out), workers, plots=False, reuse_workers=mode != "rebuild",
-            warm_start=start,
+            warm_start=start, scheduler=scheduler,
         )  # fmt: skip
         wall = time.perf_counter() - begin
     summaries = [o.summary for o in result.outcomes]
@@ -235,6 +240,54 @@ def batch_throughput(
         "median_iterations": float(np.median([s["iterations"] for s in summaries])),
         "nlp_seconds": float(sum(s["build_seconds"] + s["solve_seconds"] for s in summaries)),
     }
+
+
+def dask_throughput(runs: int, intervals: int) -> list[dict[str, Any]]:
+    """:func:`batch_throughput` of Kelly's sweep on Dask, worker processes reused, with 1 and 2
+    Dask workers; none without Dask installed."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        return []
+    rows = [batch_throughput("kelly", runs, intervals, w, "reuse", dask=True) for w in (1, 2)]
+    return [{**row, "mode": "dask"} for row in rows]
+
+
+def _dask_cluster(workers: int):
+    """A local Dask cluster of ``workers`` processes with one thread each, imports done."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, silence_logs=logging.ERROR,
+    )  # fmt: skip
+    with Client(cluster) as client:
+        client.run(_warm_up)
+    return cluster
+
+
+def parallel_capacity(repeats: int = 3, loops: int = 3_000_000) -> dict[str, Any]:
+    """The machine's own ceiling for 2 workers: the throughput of two processes running a
+    pure-Python loop at once over one running it alone (median of ``repeats``; 2.0 on two
+    free cores)."""
+    import multiprocessing
+
+    ratios = []
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        for _ in range(repeats):
+            alone = pool.apply(_spin, (loops,))
+            both = pool.map(_spin, [loops, loops], chunksize=1)
+            ratios.append(2 * alone / max(both))
+    return {"ratio": float(np.median(ratios)), "ratios": ratios, "loops": loops}
+
+
+def _spin(loops: int) -> float:
+    begin, total = time.perf_counter(), 0
+    for i in range(loops):
+        total += i * i
+    return time.perf_counter() - begin
 
 
 # --- time to accuracy -----------------------------------------------------------------------

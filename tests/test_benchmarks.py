@@ -32,7 +32,17 @@ def test_quick_benchmark_writes_results(tmp_path):
     chained = [t for t in results["throughput"] if t["mode"] == "neighbour"]
     assert all(t["neighbour_starts"] > 0 for t in chained)
     assert all(t["median_iterations"] < 13 for t in chained)
+    dask = results["dask"]  # the test extras have Dask
+    assert sorted(t["workers"] for t in dask) == [1, 2]
+    assert all(t["solved"] == t["runs"] and t["processes"] <= t["workers"] for t in dask)
+    assert 0 < results["parallel_capacity"]["ratio"] < 2.5
     report = (tmp_path / "results.md").read_text()
-    for heading in ("## Headline", "## Targets", "## Warm starts", "## Batch throughput"):
+    for heading in (
+        "## Headline",
+        "## Targets",
+        "## Warm starts",
+        "## Batch throughput",
+        "on Dask",
+    ):
         assert heading in report
     assert "nan" not in report.split("## Targets")[1].split("##")[0]
