@@ -33,9 +33,11 @@ NOTES = """How it is measured:
 - Throughput uses persistent worker processes (multiprocessing), rebuilding the solver per
   run, reusing it, or reusing it with each run warm-started from its neighbour in the sweep;
   `cartpend-ocp batch`'s own throughput (a process per run, worker processes reused per
-  structure, and those with `--warm-start neighbour`) is measured separately through
-  `run_batch`. The issue's 4x target is checked for both reuse alone and reuse with the
-  neighbour warm start, in wall time (with each run's verification) and in build + solve.
+  structure, those with `--warm-start neighbour`, and on a local Dask cluster) is measured
+  separately through `run_batch`. The issue's 4x target is checked for both reuse alone and
+  reuse with the neighbour warm start, in wall time (with each run's verification) and in
+  build + solve. The 2-worker targets have the machine's own ceiling beside them: two
+  processes of a pure-Python loop against one.
 """
 
 
