@@ -12,7 +12,7 @@ from cases import neighbour, scenario, sweep
 from measure import Spread, build_and_solve, figures, in_fresh_process, repeat
 
 from cartpend_ocp.optimise import solve_problem, solve_scenario
-from cartpend_ocp.solvers import DEFAULT_CACHE, compiler
+from cartpend_ocp.solvers import DEFAULT_CACHE, compiler, single_threaded_blas
 from cartpend_ocp.transcription import Structure
 
 
@@ -43,7 +43,10 @@ def fitted_exponent(rows: list[dict[str, Any]], key: str, low: int = 50) -> floa
 
 # --- the plain Opti baseline and JIT -----------------------------------------------------------
 def baseline(repeats: int, intervals: int = 100) -> dict[str, Any]:
-    """Kelly's swing-up by the plain Opti/MX transcription (benchmarks/baseline_opti.py)."""
+    """Kelly's swing-up by the plain Opti/MX transcription (benchmarks/baseline_opti.py), with
+    CasADi's OpenBLAS on one thread as in every cartpend_ocp solve of this process (the
+    setting is the process's, not the transcription's)."""
+    single_threaded_blas()
     runs = [baseline_build_and_solve(intervals) for _ in range(repeats)]
     return {
         "intervals": intervals,
