@@ -11,9 +11,10 @@ its group one after another, so its imports and its built solver (the per-proces
 :mod:`cartpend_ocp.solvers`) serve them all; a free worker joins the group with the fewest
 workers on it, so a large group is shared by every worker. A worker that crashes, is killed or
 overruns the timeout fails its run alone and is replaced by a fresh one for the rest.
-With ``scheduler`` the same runs go to a Dask distributed cluster instead, one task per run,
-submitted group by group; each Dask worker produces its tasks in worker processes of its own,
-reused task after task (one per Dask thread) unless ``reuse_workers`` is False.
+With ``scheduler`` the same runs go to a Dask distributed cluster instead, one task per run
+(per neighbour chain, below), submitted group by group; each Dask worker produces its tasks in
+worker processes of its own, reused task after task (one per Dask thread) unless
+``reuse_workers`` is False.
 
 With ``warm_start="neighbour"`` (opt-in) each structure group is cut, in sweep order, into
 neighbour chains of ``chain_length`` consecutive runs (:func:`neighbour_chains`: fixed by the
@@ -25,7 +26,8 @@ So the results do not depend on ``workers``; they may differ, within the solver'
 alone. A run's ``summary.json`` says which start was used (``warm_start`` and ``attempts``;
 the run block's ``chain``). A run resumed or retried is solved with the chain's runs still to
 do: a run whose predecessors are already complete has no neighbour and starts from its own
-warm start. On Dask there are no chains (the scheduler places each run).
+warm start. On Dask a chain is one task, its runs produced in order by one worker process and
+committed when the whole chain is back (an interrupted batch redoes the chains in flight).
 """
 
 from __future__ import annotations
@@ -167,14 +169,14 @@ def run_batch(
         process per run. Either way a run's crash, kill or timeout fails that run only.
     warm_start : ``"own"``: every run from its scenario's own warm start; ``"neighbour"``:
         runs chained (module docstring), each from the last solved run of its chain; needs
-        the default solver and ``reuse_workers``, and is refused with ``scheduler``.
+        the default solver and ``reuse_workers``.
     chain_length : runs per neighbour chain.
     on_start : called once planned, with the number of runs to solve and already complete.
     on_outcome : called with each outcome (the skipped ones first) as it is known.
     """
     out = Path(out)
     runs = [r if isinstance(r, Run) else Run(safe_name(r.name), r) for r in runs]
-    chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers, scheduler)
+    chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers)
     chains = neighbour_chains(runs, chain_length if chained else 1)
     client = connect(scheduler) if scheduler else None  # before anything is written
     try:
@@ -200,7 +202,7 @@ def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) 
     """Solve ``todo`` (here by ``chains``); True when interrupted (Ctrl-C or SIGTERM)."""
     try:
         if client is not None:
-            _run_dask(todo, out, client, tasks, timeout, report, reuse)
+            _run_dask(todo, out, client, tasks, timeout, report, reuse, chains)
         else:
             _run_local(todo, out, workers, tasks, timeout, report, reuse, chains)
     except KeyboardInterrupt:
@@ -209,7 +211,7 @@ def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) 
 
 
 # --- planning ------------------------------------------------------------------------------------
-def _check_warm_start(warm_start, chain_length, solve_fn, reuse, scheduler) -> bool:
+def _check_warm_start(warm_start, chain_length, solve_fn, reuse) -> bool:
     """True when the runs are to be chained; ValueError for a combination that cannot be."""
     if warm_start not in WARM_STARTS:
         raise ValueError(f"warm_start: one of {', '.join(WARM_STARTS)}, got {warm_start!r}")
@@ -217,8 +219,6 @@ def _check_warm_start(warm_start, chain_length, solve_fn, reuse, scheduler) -> b
         return False
     if chain_length < 1:
         raise ValueError(f"chain_length: must be at least 1, got {chain_length}")
-    if scheduler:
-        raise ValueError("warm_start='neighbour': not on Dask (the scheduler places each run)")
     if solve_fn is not None or not reuse:
         raise ValueError("warm_start='neighbour' needs the default solver and reuse_workers")
     return chain_length > 1
@@ -476,25 +476,24 @@ def connect(address: str, timeout: str | None = None) -> Any:
         raise SchedulerError(f"--scheduler {address}: cannot connect ({err})") from None
 
 
-def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, report, reuse):
+def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, report, reuse,
+              chains: Sequence[Sequence[Run]] | None = None) -> None:  # fmt: skip
     distributed = import_distributed()
     stop = f"cartpend-ocp-stop-{secrets.token_hex(4)}"
-    futures = {_submit(client, run, tasks, timeout, stop, reuse): run for run in _grouped(todo)}
+    plan = _Plan(todo, chains)  # group by group, each chain (a lone run: a chain of one) a task
+    futures = {
+        _submit(client, chain, tasks, timeout, stop, reuse): list(chain.runs)
+        for group in plan.groups.values()
+        for chain in group
+    }
     try:
         for future in distributed.as_completed(list(futures), loop=client.loop):
-            report(_receive(futures[future], future, out))
+            for outcome in _receive(futures[future], future, out):
+                report(outcome)
     except BaseException:
         distributed.Event(stop, client=client).set()
         client.cancel(list(futures))
         raise
-
-
-def _grouped(runs: list[Run]) -> list[Run]:
-    """``runs`` group by group (:func:`structure_key`), the groups in order of first run."""
-    keys = [structure_key(run.scenario) for run in runs]
-    first = {key: i for i, key in reversed(list(enumerate(keys)))}
-    order = sorted(range(len(runs)), key=lambda i: first[keys[i]])
-    return [runs[i] for i in order]
 
 
 def import_distributed() -> Any:
@@ -508,11 +507,11 @@ def import_distributed() -> Any:
     return distributed
 
 
-def _submit(client: Any, run: Run, tasks: _Tasks, timeout, stop: str, reuse: bool) -> Any:
-    blob = pickle.dumps(tasks(run))
-    args = (run.scenario.to_dict(), blob, list(sys.path), timeout, stop, reuse)
-    key = f"cartpend-ocp-{run.name}-{secrets.token_hex(4)}"
-    return client.submit(remote_run, *args, key=key, pure=False, retries=0)
+def _submit(client: Any, chain: _Chain, tasks: _Tasks, timeout, stop: str, reuse: bool) -> Any:
+    items = [(run.scenario.to_dict(), pickle.dumps(tasks(run, chain))) for run in chain.runs]
+    key = f"cartpend-ocp-{chain.runs[0].name}-{secrets.token_hex(4)}"
+    args = (items, list(sys.path), timeout, stop, reuse)
+    return client.submit(remote_chain, *args, key=key, pure=False, retries=0)
 
 
 REMOTE_WORKERS = WorkerPool(RECYCLE)
@@ -520,25 +519,41 @@ REMOTE_WORKERS = WorkerPool(RECYCLE)
 atexit.register(REMOTE_WORKERS.close)
 
 
-def remote_run(
-    scenario: dict[str, Any],
-    task: bytes,
+def remote_chain(
+    items: list[tuple[dict[str, Any], bytes]],
     sys_path: list[str],
     timeout: float | None,
     stop: str | None = None,
     reuse: bool = True,
-) -> dict[str, bytes]:
-    """On a Dask worker: produce one run in a worker process; returns its files (:func:`pack`).
+) -> list[dict[str, bytes]]:
+    """On a Dask worker: produce runs ``(scenario, pickled task)`` in order in a worker process;
+    returns their files (:func:`pack`), in the same order.
 
-    With ``reuse`` the worker process is one of :data:`REMOTE_WORKERS` (kept by this Dask
-    worker for its later runs), else a fresh one for this run alone.
+    With ``reuse`` the worker process is one of :data:`REMOTE_WORKERS`, kept for the whole
+    chain (its runs after the first start from the last one it solved) and then for this
+    Dask worker's later tasks; after a crash a fresh one takes the rest. Else each run has a
+    fresh worker process of its own. ``timeout`` [s] limits each run.
     """
+    check = _stop_flag(stop)
+    worker, packed = None, []
+    try:
+        for scenario, task in items:
+            if reuse and (worker is None or not worker.alive):
+                if worker is not None:
+                    REMOTE_WORKERS.give(worker)  # closes a dead one
+                worker = REMOTE_WORKERS.take(sys_path)
+            packed.append(_remote_run(scenario, task, sys_path, timeout, check, worker))
+    finally:
+        if worker is not None:
+            REMOTE_WORKERS.give(worker)
+    return packed
+
+
+def _remote_run(scenario, task, sys_path, timeout, stop, worker) -> dict[str, bytes]:
     stage = Path(tempfile.mkdtemp(prefix="cartpend-ocp-run-"))
     try:
-        check = _stop_flag(stop)
-        pool = REMOTE_WORKERS if reuse else None
         run_isolated(
-            stage, scenario, task, sys_path=sys_path, timeout=timeout, stop=check, pool=pool
+            stage, scenario, task, sys_path=sys_path, timeout=timeout, stop=stop, worker=worker
         )
         return pack(stage)
     finally:
@@ -554,17 +569,30 @@ def _stop_flag(name: str | None) -> Callable[[], bool] | None:
     return event.is_set
 
 
-def _receive(run: Run, future: Any, out: Path) -> Outcome:
-    """Commit a finished future's run; a lost or failed task is recorded as failed."""
-    stage = stage_dir(out, run.name)
+def _receive(runs: list[Run], future: Any, out: Path) -> list[Outcome]:
+    """Commit a finished future's runs; a lost or failed task is recorded as failed in each."""
     try:
-        unpack(future.result(), stage)
-        summary = read_summary(stage) or {}
+        packed = future.result()
     except Exception as err:  # the task itself failed (worker lost, cancelled...)
-        discard(stage)
-        stage = stage_dir(out, run.name)
         message = f"the Dask task failed: {type(err).__name__}: {err}"
-        summary = write_failure(stage, run.scenario, "dask", message, 0.0)
+        return [_failed_remotely(run, out, message) for run in runs]
+    outcomes = []
+    for run, files in zip(runs, packed, strict=True):
+        stage = stage_dir(out, run.name)
+        try:
+            unpack(files, stage)
+            summary = read_summary(stage) or {}
+            outcomes.append(Outcome(run, commit(stage, out / run.name), summary))
+        except OSError as err:  # a full disk, say: that run fails, the others are kept
+            discard(stage)
+            message = f"the run could not be written: {err.strerror or err}"
+            outcomes.append(_failed_remotely(run, out, message))
+    return outcomes
+
+
+def _failed_remotely(run: Run, out: Path, message: str) -> Outcome:
+    stage = stage_dir(out, run.name)
+    summary = write_failure(stage, run.scenario, "dask", message, 0.0)
     return Outcome(run, commit(stage, out / run.name), summary)
 
 

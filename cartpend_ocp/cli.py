@@ -164,7 +164,7 @@ def _add_batch(commands) -> None:
         default="own",
         help="own: each run from its scenario's warm start (default); neighbour: each run of "
         "a structure from the last solved run of its chain of --chain-length consecutive runs "
-        "(sweep order; not with --scheduler)",
+        "(sweep order; on Dask a chain is one task)",
     )
     sub.add_argument(
         "--chain-length",

@@ -180,11 +180,6 @@ def _check_batch_options(args: argparse.Namespace) -> None:
         problems.append(f"--timeout: must be > 0 seconds, got {args.timeout:g}")
     if args.chain_length < 1:
         problems.append(f"--chain-length: must be at least 1, got {args.chain_length}")
-    if args.warm_start == "neighbour" and args.scheduler:
-        problems.append(
-            "--warm-start neighbour: not with --scheduler (Dask runs each run in a fresh "
-            "process, with no neighbour)"
-        )
     if args.scheduler:
         from cartpend_ocp.batch import import_distributed
 

@@ -257,7 +257,7 @@ class IsolatedRun:
 class WorkerPool:
     """Idle worker processes of this process, each lent to one caller at a time.
 
-    A Dask worker keeps one (:func:`cartpend_ocp.batch.remote_run`): its runs then share a
+    A Dask worker keeps one (:func:`cartpend_ocp.batch.remote_chain`): its runs then share a
     worker process's imports and built solvers as a local batch's do, and a Dask worker with
     several threads gets a worker process per thread. A worker is lent again only while it
     lives and has produced fewer than ``recycle`` runs.
@@ -303,15 +303,14 @@ def run_isolated(
     sys_path: list[str] | None = None,
     timeout: float | None = None,
     stop: Callable[[], bool] | None = None,
-    pool: WorkerPool | None = None,
+    worker: Worker | None = None,
 ) -> dict[str, Any]:
     """Produce one run in ``stage`` in a worker process and wait for it; its summary.
 
-    The worker is a fresh one for this run alone, or one of ``pool``'s, given back to it if
-    the run finished (one that crashed, was killed or timed out is not). ``stop``, polled about
-    once a second, kills the worker when it returns true.
+    The worker is ``worker`` (left to the caller, alive unless the run crashed, was killed or
+    timed out), or a fresh one for this run alone. ``stop``, polled about once a second, kills
+    the worker when it returns true.
     """
-    worker = pool.take(sys_path) if pool is not None else None
     run = IsolatedRun(stage, timeout).start(task, sys_path, worker=worker)
     try:
         _wait(run, stop)
@@ -319,9 +318,7 @@ def run_isolated(
         run.kill()
         raise
     summary = run.settle(scenario)
-    if pool is not None and run.done:
-        pool.give(run.worker)
-    else:
+    if worker is None:
         run.worker.close()
     return summary
 

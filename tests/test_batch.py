@@ -230,7 +230,6 @@ def test_neighbour_chains_are_fixed_by_the_sweep_order_alone(tmp_path: Path):
         {"warm_start": "neighbour", "chain_length": 0},
         {"warm_start": "neighbour", "solve_fn": real_solve},
         {"warm_start": "neighbour", "reuse_workers": False},
-        {"warm_start": "neighbour", "scheduler": "tcp://127.0.0.1:9"},
     ],
 )
 def test_a_neighbour_chain_that_cannot_be_is_refused_before_anything(options, tmp_path: Path):
@@ -428,3 +427,22 @@ def test_a_dask_worker_goes_on_after_a_raise_and_is_replaced_after_a_crash(
     pid = {m: by_mass[m].summary["run"]["pid"] for m in masses}
     assert pid[0.1] == pid[0.15] != pid[0.25]  # went on after the raise, fresh after the crash
     assert "exited with code 3" in by_mass[0.2].summary["run"]["error"]["message"]
+
+
+def test_neighbour_chains_on_dask_match_the_local_ones(cluster, tmp_path: Path):
+    masses = [0.1, 0.11, 0.12, 0.13, 0.14]
+    runs = load_runs(sweep_file(tmp_path, "chain", {"model.pendulum_mass": masses}))
+    options = {"plots": False, "warm_start": "neighbour", "chain_length": 3}
+    here = run_batch(runs, tmp_path / "here", 2, **options)
+    there = run_batch(runs, tmp_path / "there", scheduler=cluster.scheduler_address, **options)
+    assert here.all_solved and there.all_solved
+    local = [read_summary(tmp_path / "here" / r.name) for r in runs]
+    remote = [read_summary(tmp_path / "there" / r.name) for r in runs]
+    assert [s["warm_start"] for s in remote] == [
+        "linear", "neighbour", "neighbour", "linear", "neighbour"
+    ]  # fmt: skip
+    assert [s["run"]["chain"] for s in remote] == [s["run"]["chain"] for s in local]
+    assert len({s["run"]["pid"] for s in remote[:3]}) == 1  # one worker process per chain
+    for mine, theirs in zip(local, remote, strict=True):
+        assert theirs["iterations"] == mine["iterations"]
+        assert theirs["objective"] == pytest.approx(mine["objective"], rel=1e-9)

@@ -115,7 +115,6 @@ def test_a_bad_sweep_in_a_batch_writes_nothing(tmp_path: Path, capsys):
         ["--workers", "0"],
         ["--timeout", "-1"],
         ["--chain-length", "0"],
-        ["--warm-start", "neighbour", "--scheduler", "tcp://127.0.0.1:9"],
     ],
 )
 def test_bad_batch_options(args, tmp_path: Path, capsys):
