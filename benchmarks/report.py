@@ -235,6 +235,7 @@ BATCH_MODE_NAMES = {
     "reuse": "workers reused per structure",
     "neighbour": "reused + --warm-start neighbour",
     "dask": "on Dask (--scheduler), workers reused",
+    "dask-neighbour": "on Dask, reused + --warm-start neighbour",
 }
 
 
@@ -319,7 +320,8 @@ def batch_table(rows: list[dict[str, Any]]) -> str:
         "build and solve. *On Dask*: the same with `scheduler=` a `LocalCluster` of "
         "single-threaded worker processes on this machine, started before the clock; each "
         "Dask worker produces its runs in worker processes of its own, reused run after run "
-        "(`isolate.WorkerPool`); compared with the local process per run.\n"
+        "(`isolate.WorkerPool`), and with `--warm-start neighbour` each chain is one Dask task; "
+        "compared with the local process per run.\n"
     )
     return _table(header, body) + "\n" + note
 
@@ -366,11 +368,14 @@ def _target_checks(r: dict[str, Any]):
     yield from _throughput_checks(r["throughput"])
     if r.get("batch"):
         yield from _throughput_checks(r["batch"], "cartpend-ocp batch: ", MODES_OF_BATCH)
-    dask = {row["workers"]: row for row in r.get("dask", [])}
-    if 1 in dask and (base := _local_rebuild(r, 1)):
-        gain = dask[1]["runs_per_second"] / base["runs_per_second"]
-        name = "cartpend-ocp batch on Dask: workers reused >= 4x faster than a process per run"
-        yield name, gain >= 4, f"{gain:.2f}x per run (wall)"
+    dask = {(row["workers"], _mode(row)): row for row in r.get("dask", [])}
+    base = _local_rebuild(r, 1)
+    for mode, what in (("dask", "workers reused"), ("dask-neighbour", "reused + neighbour")):
+        if (1, mode) in dask and base:
+            gain = dask[1, mode]["runs_per_second"] / base["runs_per_second"]
+            name = f"cartpend-ocp batch on Dask: {what} >= 4x faster than a process per run"
+            yield name, gain >= 4, f"{gain:.2f}x per run (wall)"
+    dask = {w: row for (w, mode), row in dask.items() if mode == "dask"}
     if 1 in dask and 2 in dask:
         parallel = dask[2]["runs_per_second"] / dask[1]["runs_per_second"]
         name = "cartpend-ocp batch on Dask: 2 workers >= 1.7x the throughput of 1"

@@ -246,14 +246,19 @@ def batch_throughput(
 
 
 def dask_throughput(runs: int, intervals: int) -> list[dict[str, Any]]:
-    """:func:`batch_throughput` of Kelly's sweep on Dask, worker processes reused, with 1 and 2
-    Dask workers; none without Dask installed."""
+    """:func:`batch_throughput` of Kelly's sweep on Dask with 1 and 2 Dask workers, worker
+    processes reused, alone (mode ``dask``) and with neighbour chains (``dask-neighbour``);
+    none without Dask installed."""
     try:
         import dask.distributed  # noqa: F401
     except ImportError:
         return []
-    rows = [batch_throughput("kelly", runs, intervals, w, "reuse", dask=True) for w in (1, 2)]
-    return [{**row, "mode": "dask"} for row in rows]
+    modes = {"reuse": "dask", "neighbour": "dask-neighbour"}
+    return [
+        {**batch_throughput("kelly", runs, intervals, w, mode, dask=True), "mode": name}
+        for mode, name in modes.items()
+        for w in (1, 2)
+    ]
 
 
 def _dask_cluster(workers: int):

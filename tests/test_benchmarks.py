@@ -33,7 +33,10 @@ def test_quick_benchmark_writes_results(tmp_path):
     assert all(t["neighbour_starts"] > 0 for t in chained)
     assert all(t["median_iterations"] < 13 for t in chained)
     dask = results["dask"]  # the test extras have Dask
-    assert sorted(t["workers"] for t in dask) == [1, 2]
+    assert sorted((t["workers"], t["mode"]) for t in dask) == [
+        (w, m) for w in (1, 2) for m in ("dask", "dask-neighbour")
+    ]
+    assert all(t["neighbour_starts"] > 0 for t in dask if t["mode"] == "dask-neighbour")
     assert all(t["solved"] == t["runs"] and t["processes"] <= t["workers"] for t in dask)
     assert 0 < results["parallel_capacity"]["ratio"] < 2.5
     report = (tmp_path / "results.md").read_text()
