@@ -61,9 +61,21 @@ from the coarser solution with a small barrier parameter (`course` rows, the pac
 default). On the way up the line form still moves, at N = 200, to a better optimum, which costs
 it dozens of fine iterations (its optima here are the best of the three forms); the dual form
 stays in its first basin and its time grows about linearly in N (`course-dual` rows), at
-optima a few per cent worse. The ladder keeps every mesh's solver in the cache, for the next
+optima a few per cent worse. The better optimum belongs to the finer mesh, not to the line
+form: started from the line form's N = 100 solution, the dual form too moves at N = 200 to
+26.02 (75 iterations; 27.49 on N = 100), and skipping a rung costs more (50 -> 200: 186 fine
+iterations, 100 -> 200: 143). The ladder keeps every mesh's solver in the cache, for the next
 run of a batch: memory N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes the
 step from one mesh at N = 50 to two at N = 100.
+
+Why an iteration costs more than one factorisation: in about two thirds of them (the first
+52 of 76 at N = 100 in one solve) MUMPS finds one or two negative eigenvalues more than Ipopt
+needs, and Ipopt's regularisation takes two to four factorisations. The equality Jacobian has
+full rank, and fixing T does not remove it: the reduced Hessian at an iterate (N = 50) has one
+negative eigenvalue, whose direction is the forces and the angular rates over a stretch of
+intervals, a mode of the pendulum's dynamics, not of the separating lines. Ipopt's
+inertia-free curvature test (`neg_curv_test_tol` 1e-11 or 1e-12) ends in a local optimum of
+about twice the cost (53.4).
 """
 
 
