@@ -38,6 +38,7 @@ from cartpend_ocp.optimise import (
     Iterate,
     Solution,
     converged,
+    solve_from_neighbour,
     solve_problem,
 )
 from cartpend_ocp.refine import refine
@@ -168,12 +169,7 @@ def _from_neighbour(run: Run, neighbour: Iterate) -> Solution | None:
     if capped is None:
         return None
     began = time.perf_counter()
-    problem = DEFAULT_CACHE.problem(Structure.of(run.scenario))
-    if neighbour.x.size != problem.size:  # another structure's point: no start at all
-        message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
-        run.record("neighbour", Solution("failed", message, warm_start="neighbour"), 0.0)
-        return None
-    solution = solve_problem(problem, capped, None, "neighbour", run.tolerances, iterate=neighbour)
+    solution = solve_from_neighbour(capped, neighbour, run.tolerances)
     run.record("neighbour", solution, time.perf_counter() - began)
     return solution
 

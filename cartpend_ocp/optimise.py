@@ -22,6 +22,7 @@ from cartpend_ocp.solvers import DEFAULT_CACHE, SolverCache, log_size, read_log
 from cartpend_ocp.trajectory import Trajectory
 from cartpend_ocp.transcription import (
     CollocationProblem,
+    Structure,
     Variables,
     lagrange_basis,
     scenario_parameters,
@@ -132,6 +133,7 @@ def solve_scenario(
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     feasibility: bool = False,
     continuation: bool = True,
+    neighbour: Solution | Iterate | None = None,
 ) -> Solution:
     """Plan the scenario's trajectory.
 
@@ -144,6 +146,11 @@ def solve_scenario(
     feasibility : with a zero objective: can the task be done at all?
     continuation : False: only the first attempt (no fallbacks, no refinement): one Ipopt
         solve, or with ``ocp.coarse_meshes`` the ladder of :mod:`cartpend_ocp.ladder`.
+    neighbour : a re-plan: the solution (or its :attr:`Solution.iterate`) of a scenario of
+        the same structure that differs in its numbers (masses, limits, start and goal,
+        obstacle positions...). The first attempt starts from its primal and dual values
+        with Ipopt's warm-start options, a few iterations; with ``continuation`` one that is
+        not verified gives way to the attempts from ``guess``.
 
     Raises
     ------
@@ -153,10 +160,14 @@ def solve_scenario(
     scenario = validated(scenario)  # bad input is refused here, before CasADi sees it
     if feasibility:
         scenario = feasibility_scenario(scenario)
+    if isinstance(neighbour, Solution):
+        neighbour = neighbour.iterate
     if continuation:
         from cartpend_ocp.continuation import solve_with_continuation
 
-        return solve_with_continuation(scenario, guess, tolerances)
+        return solve_with_continuation(scenario, guess, tolerances, neighbour=neighbour)
+    if neighbour is not None:
+        return solve_from_neighbour(scenario, neighbour, tolerances)
     name = _guess_name(scenario, guess)
     try:
         start = make_guess(scenario, guess)
@@ -167,6 +178,18 @@ def solve_scenario(
     meshes = coarse_meshes(scenario, guess)
     climb = solve_on_ladder(scenario, start, name, tolerances, meshes=meshes)
     return replace(climb.solution, attempts=climb.attempts()) if climb.rungs else climb.solution
+
+
+def solve_from_neighbour(
+    scenario: Scenario, neighbour: Iterate, tolerances: Tolerances = DEFAULT_TOLERANCES
+) -> Solution:
+    """One solve of ``scenario`` from a neighbouring run's primal-dual point (``failed`` for
+    a point of another size)."""
+    problem = DEFAULT_CACHE.problem(Structure.of(scenario))
+    if neighbour.x.size != problem.size:
+        message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
+        return Solution("failed", message, warm_start="neighbour")
+    return solve_problem(problem, scenario, None, "neighbour", tolerances, iterate=neighbour)
 
 
 def check_feasibility(scenario: Scenario, **options: Any) -> Solution:

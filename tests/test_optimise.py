@@ -155,3 +155,25 @@ def test_separating_lines_certify_the_distance():
         clear = exact > 0
         assert np.all(gap[clear] <= exact[clear] + 1e-12)
         assert np.all(gap[clear] >= exact[clear] - 0.01)
+
+
+def test_a_replan_from_a_neighbour_is_short_and_reaches_the_fresh_optimum(kelly, kelly_solutions):
+    base = kelly_solutions[50]
+    model = kelly.model.model_copy(update={"pendulum_mass": kelly.model.pendulum_mass * 1.05})
+    changed = _with_mesh(kelly.model_copy(update={"model": model}), 50)
+    fresh = solve_scenario(changed, guess="linear", continuation=False)
+    replans = {c: solve_scenario(changed, neighbour=base, continuation=c) for c in (True, False)}
+    for replan in replans.values():
+        assert replan.solved and replan.warm_start == "neighbour"
+        assert replan.iterations <= 8 < fresh.iterations
+        assert replan.objective == pytest.approx(fresh.objective, rel=1e-6)
+    assert [a.name for a in replans[True].attempts] == ["neighbour"]  # no other attempt needed
+
+
+def test_a_neighbour_of_another_mesh_gives_way_to_the_own_warm_start(kelly, kelly_solutions):
+    other = _with_mesh(kelly, 40)
+    alone = solve_scenario(other, neighbour=kelly_solutions[50], continuation=False)
+    assert alone.status == "failed" and "has 855 variables, the NLP" in alone.message
+    replan = solve_scenario(other, neighbour=kelly_solutions[50])
+    assert replan.solved and replan.warm_start != "neighbour"
+    assert replan.attempts[0].name == "neighbour" and replan.attempts[0].status == "failed"
