@@ -11,8 +11,10 @@ time, so one built solver serves every scenario of its :class:`Structure` and Ip
 With ``jit`` the derivative functions (gradient, Jacobian, Hessian of the Lagrangian, where
 the evaluation time goes) are generated as C, compiled once by the system's C compiler
 into a shared library under :func:`cache_dir` named by the hash of the code, and loaded from
-there by every later build (also in other processes); without a compiler the NLP is
-evaluated by CasADi's virtual machine as usual.
+there by every later build (also in other processes). An index by structure, CasADi version
+and the package's sources names each structure's library, so a later build neither derives
+nor generates anything: it loads the library. Without a compiler the NLP is evaluated by
+CasADi's virtual machine as usual.
 
 A warm start from a previous solution (primal and dual) needs Ipopt options of its own (bound
 pushes, a small initial barrier parameter: :data:`WARM_START_OPTIONS`), so it has its own
@@ -157,11 +159,11 @@ def build_solver(
     log_path = _log_path()
     warm_options = WARM_START_OPTIONS if warm else {}
     options = {**LINEAR_SOLVER_OPTIONS, **ipopt, **warm_options, "output_file": log_path}
-    functions = derivative_functions(problem)
     library = ""
     if jit and compiler() is not None:
-        library = compile_functions(list(functions.values()))
-        functions = {key: ca.external(f.name(), library) for key, f in functions.items()}
+        functions, library = compiled_functions(problem)
+    else:
+        functions = derivative_functions(problem)
     settings = {"ipopt": options, "print_time": False, "error_on_fail": False, **functions}
     solver = ca.nlpsol("ocp", "ipopt", problem.nlp, settings)
     return BuiltSolver(problem, solver, log_path, time.perf_counter() - start, library)
@@ -204,6 +206,59 @@ def cache_dir() -> Path:
     """Where compiled NLP libraries are kept: ``$CARTPEND_OCP_CACHE`` or ``~/.cache/...``."""
     root = os.environ.get("CARTPEND_OCP_CACHE") or Path.home() / ".cache" / "cartpend_ocp"
     return Path(root) / "jit"
+
+
+def compiled_functions(problem: CollocationProblem) -> tuple[dict[str, ca.Function], str]:
+    """The problem's derivative functions loaded from their compiled library, and its path.
+
+    The library is the one the index names for the problem's structure (nothing derived or
+    generated), else built by :func:`compile_functions` and entered in the index.
+    """
+    index = cache_dir() / "index" / f"{_index_key(problem.structure)}.json"
+    entry = _read_index(index)
+    if entry is None:
+        functions = derivative_functions(problem)
+        library = compile_functions(list(functions.values()))
+        names = {key: function.name() for key, function in functions.items()}
+        entry = {"library": Path(library).name, "functions": names}
+        _write_atomically(index, json.dumps(entry))
+    library = str(cache_dir() / entry["library"])
+    loaded = {key: ca.external(name, library) for key, name in entry["functions"].items()}
+    return loaded, library
+
+
+def _index_key(structure: Structure) -> str:
+    """What a structure's compiled code depends on, hashed: the structure, CasADi's version,
+    the compiler flags and the package's own sources."""
+    text = json.dumps([repr(structure), ca.__version__, COMPILE_FLAGS, _sources_digest()])
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@functools.cache
+def _sources_digest() -> str:
+    """Hash of the package's Python sources (any change to them is a new index entry)."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _read_index(index: Path) -> dict[str, Any] | None:
+    """The index entry, or None when there is none, it is unreadable or its library is gone."""
+    try:
+        entry = json.loads(index.read_text())
+        present = (cache_dir() / entry["library"]).is_file()
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return entry if present and isinstance(entry.get("functions"), dict) else None
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, partial = tempfile.mkstemp(dir=path.parent, suffix=".partial")
+    with os.fdopen(handle, "w") as f:
+        f.write(text)
+    os.replace(partial, path)
 
 
 def compile_functions(functions: list[ca.Function]) -> str:

@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cartpend_ocp import solvers
 from cartpend_ocp.config import load_scenario
 from cartpend_ocp.derivatives import derivative_functions
 from cartpend_ocp.guess import make_guess
@@ -119,6 +120,30 @@ def test_jit_matches_the_virtual_machine(kelly, tmp_path, monkeypatch):
     assert compiled.solved and compiled.iterations == plain.iterations
     assert compiled.objective == pytest.approx(plain.objective, rel=1e-10)
     np.testing.assert_allclose(compiled.trajectory.states, plain.trajectory.states, atol=1e-9)
+
+
+def test_a_compiled_structure_is_loaded_without_deriving_it_again(kelly, tmp_path, monkeypatch):
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine: the JIT path is off")
+    monkeypatch.setenv("CARTPEND_OCP_CACHE", str(tmp_path))
+    scenario = _with(kelly, jit=True)
+    first = _solve(scenario, SolverCache())
+    libraries = sorted((tmp_path / "jit").glob("nlp_*.so"))
+
+    def refuse(problem):
+        raise AssertionError("derived again")
+
+    monkeypatch.setattr(solvers, "derivative_functions", refuse)
+    again = _solve(scenario, SolverCache())  # a new process would see the same disk cache
+    assert again.objective == first.objective and again.iterations == first.iterations
+    assert sorted((tmp_path / "jit").glob("nlp_*.so")) == libraries
+    monkeypatch.undo()
+    monkeypatch.setenv("CARTPEND_OCP_CACHE", str(tmp_path))
+    for library in libraries:  # an index entry whose library is gone: built again
+        library.unlink()
+    rebuilt = _solve(scenario, SolverCache())
+    assert rebuilt.objective == first.objective
+    assert sorted((tmp_path / "jit").glob("nlp_*.so")) == libraries
 
 
 def test_a_process_leaves_no_ipopt_log_behind(tmp_path):
