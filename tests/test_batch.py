@@ -446,3 +446,24 @@ def test_neighbour_chains_on_dask_match_the_local_ones(cluster, tmp_path: Path):
     for mine, theirs in zip(local, remote, strict=True):
         assert theirs["iterations"] == mine["iterations"]
         assert theirs["objective"] == pytest.approx(mine["objective"], rel=1e-9)
+
+
+def test_a_worker_pool_lends_live_workers_and_retires_spent_or_dead_ones():
+    from cartpend_ocp.isolate import WorkerPool
+
+    pool = WorkerPool(recycle=2)
+    first = pool.take(None)
+    pool.give(first)
+    assert pool.take(None) is first  # an idle live worker is lent again
+    first.runs = 2  # as if it had produced two runs: spent
+    pool.give(first)
+    assert not first.alive
+    second = pool.take(None)
+    assert second is not first and second.alive
+    pool.give(second)
+    second.kill()  # dies while idle in the pool
+    third = pool.take(None)
+    assert third is not second and third.alive
+    pool.give(third)
+    pool.close()
+    assert not third.alive
