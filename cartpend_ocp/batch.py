@@ -456,9 +456,14 @@ def _settle(run: Run, job: IsolatedRun, out: Path) -> Outcome:
         summary = job.settle(run.scenario)
         return Outcome(run, commit(job.stage, out / run.name), summary)
     except OSError as err:  # a full disk, say: drop the partial run, go on with the batch
-        discard(job.stage)
-        message = f"the run could not be written: {err.strerror or err}"
-        return Outcome(run, out / run.name, failure_summary(run.scenario, run.name, message))
+        return _unwritable(run, job.stage, out, err)
+
+
+def _unwritable(run: Run, stage: Path, out: Path, err: OSError) -> Outcome:
+    """A run whose directory cannot be written: its stage dropped, failed in memory alone."""
+    discard(stage)
+    message = f"the run could not be written: {err.strerror or err}"
+    return Outcome(run, out / run.name, failure_summary(run.scenario, run.name, message))
 
 
 # --- on a Dask cluster ---------------------------------------------------------------------------
@@ -584,9 +589,7 @@ def _receive(runs: list[Run], future: Any, out: Path) -> list[Outcome]:
             summary = read_summary(stage) or {}
             outcomes.append(Outcome(run, commit(stage, out / run.name), summary))
         except OSError as err:  # a full disk, say: that run fails, the others are kept
-            discard(stage)
-            message = f"the run could not be written: {err.strerror or err}"
-            outcomes.append(_failed_remotely(run, out, message))
+            outcomes.append(_unwritable(run, stage, out, err))
     return outcomes
 
 
