@@ -64,9 +64,11 @@ stays in its first basin and its time grows about linearly in N (`course-dual` r
 optima a few per cent worse. The better optimum belongs to the finer mesh, not to the line
 form: started from the line form's N = 100 solution, the dual form too moves at N = 200 to
 26.02 (75 iterations; 27.49 on N = 100), and skipping a rung costs more (50 -> 200: 186 fine
-iterations, 100 -> 200: 143). The ladder keeps every mesh's solver in the cache, for the next
-run of a batch: memory N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes the
-step from one mesh at N = 50 to two at N = 100.
+iterations, 100 -> 200: 143). The ladder's peak memory is above one solve's (N = 200: 77 MiB
+over the imports against 55); the coarse meshes' solvers, kept in the cache for the next run of
+a batch, are the smaller part of that (with a cache of one solver the peak was 70 MiB). What
+the meshes hold is bounded by N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes
+the step from one mesh at N = 50 to two at N = 100.
 
 Why an iteration costs more than one factorisation: in about two thirds of them (the first
 52 of 76 at N = 100 in one solve) MUMPS finds one or two negative eigenvalues more than Ipopt
@@ -76,6 +78,15 @@ negative eigenvalue, whose direction is the forces and the angular rates over a 
 intervals, a mode of the pendulum's dynamics, not of the separating lines. Ipopt's
 inertia-free curvature test (`neg_curv_test_tol` 1e-11 or 1e-12) ends in a local optimum of
 about twice the cost (53.4).
+
+Why an iteration of the course costs more at finer meshes (`course-direct` solve per
+iteration, exponent above 1) while Kelly's does not: the factorisation itself is linear in N
+(MUMPS' factors hold 0.51 million numbers at N = 100 and 1.01 million at 200; 7.0 and 16.5 ms
+a factorisation, Ipopt's log at `file_print_level` 6), but the iterations at the finer mesh
+solve more systems with each factorisation: 2.2 back solves an iteration at N = 100, 3.9 at
+200, from second-order corrections (10 and 45 in the solve) and iterative refinement, the line
+search of the slow crossing above. Turning the corrections off (`max_soc` 0) did not pay:
+the default course at N = 200 took 178 iterations and 6.96 s against 164 and 7.19 s.
 """
 
 
@@ -102,6 +113,8 @@ def markdown(r: dict[str, Any]) -> str:
         throughput_table(r["throughput"]),
         "## cartpend-ocp batch throughput\n",
         batch_table(r.get("batch", []) + r.get("dask", [])),
+        "## What pictures cost a batch\n",
+        pictures_table(r.get("pictures", [])),
         "## Time to accuracy (Kelly, verified interval defect < 1e-6)\n",
         accuracy_table(r["accuracy"]),
     ]
@@ -334,6 +347,32 @@ def batch_table(rows: list[dict[str, Any]]) -> str:
         "Dask worker produces its runs in worker processes of its own, reused run after run "
         "(`isolate.WorkerPool`), and with `--warm-start neighbour` each chain is one Dask task; "
         "compared with the local process per run.\n"
+    )
+    return _table(header, body) + "\n" + note
+
+
+def pictures_table(rows: list[dict[str, Any]]) -> str:
+    """Per-run wall time of ``run_batch`` on one reused worker, without and with plots."""
+    pairs = {}
+    for row in rows:
+        pairs.setdefault((row["case"], row["intervals"], row["runs"]), {})[row["plots"]] = row
+    body = []
+    for (case, n, runs), pair in pairs.items():
+        if set(pair) != {False, True}:
+            continue
+        bare, drawn = (pair[k]["seconds"] / runs for k in (False, True))
+        share = 1 - bare / drawn
+        body.append([case, n, runs, f"{1000 * bare:.0f}", f"{1000 * drawn:.0f}", f"{share:.0%}"])
+    if not body:
+        return "Not measured in this run.\n"
+    header = ["case", "N", "runs", "run ms, --no-plots", "run ms, with plots/", "plots' share"]
+    note = (
+        "`cartpend-ocp batch` draws every run's `plots/` unless `--no-plots` is given: three "
+        "figures (time series, geometry, phase portrait), drawn by matplotlib in the worker "
+        "after the run's files are written. Measured as the wall time per run of `run_batch` "
+        "on one worker reused per structure, the same sweep without and with the pictures. "
+        "For large sweeps, `--no-plots` and `cartpend-ocp plot RUN_DIR` for the runs worth "
+        "looking at afterwards.\n"
     )
     return _table(header, body) + "\n" + note
 

@@ -6,9 +6,9 @@ warm starts (analytic, straight line, neighbouring solution, mesh continuation),
 throughput of a one-structure sweep with 1 and 2 workers rebuilding the solver per run, reusing
 it, and reusing it with each run warm-started from its neighbour in the sweep,
 ``cartpend-ocp batch``'s own throughput (run_batch: a process per run, worker processes reused
-per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), the
-machine's own ceiling for two workers, and the least solve time reaching a
-verified interval defect below 1e-6 per collocation degree.
+per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), what
+drawing each run's pictures adds to a batch, the machine's own ceiling for two workers, and
+the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
 Writes ``results.json`` and ``results.md`` (default: beside this file).
 """
 
@@ -35,6 +35,7 @@ PLANS = {
         "sweep_runs": 100,
         "sweep_intervals": 50,
         "batch_runs": 100,
+        "picture_runs": [("kelly", 12, 50, "linear"), ("course", 4, 100, "analytic")],
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
     },
@@ -47,6 +48,7 @@ PLANS = {
         "sweep_runs": 24,
         "sweep_intervals": 40,
         "batch_runs": 4,
+        "picture_runs": [("kelly", 2, 40, "linear")],
         "degrees": [2, 3, 4],
         "accuracy_meshes": [20, 40, 80, 160],
     },
@@ -103,6 +105,7 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
             for w in (1, 2)
         ],
         "dask": lambda: suites.dask_throughput(plan["batch_runs"], plan["sweep_intervals"]),
+        "pictures": lambda: suites.pictures(plan["picture_runs"]),
         "parallel_capacity": suites.parallel_capacity,
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
     }

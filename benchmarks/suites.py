@@ -208,20 +208,29 @@ def _sweep_chain(item) -> list[dict[str, Any]]:
 
 
 def batch_throughput(
-    case: str, runs: int, intervals: int, workers: int, mode: str, dask: bool = False
+    case: str,
+    runs: int,
+    intervals: int,
+    workers: int,
+    mode: str,
+    dask: bool = False,
+    *,
+    plots: bool = False,
+    guess: str = "linear",
 ) -> dict[str, Any]:
     """Runs per second of ``cartpend-ocp batch``'s own :func:`run_batch` on a one-structure
-    sweep (no plots): ``rebuild`` a fresh process per run; ``reuse`` worker processes reused
-    per structure; ``neighbour`` that and ``warm_start="neighbour"`` (chains of the sweep).
-    With ``dask`` on a local Dask cluster of ``workers`` single-threaded worker processes,
-    started (and its workers' imports done) before the clock starts."""
+    sweep from the warm start ``guess``: ``rebuild`` a fresh process per run; ``reuse`` worker
+    processes reused per structure; ``neighbour`` that and ``warm_start="neighbour"`` (chains
+    of the sweep). With ``dask`` on a local Dask cluster of ``workers`` single-threaded worker
+    processes, started (and its workers' imports done) before the clock starts; with
+    ``plots`` every run draws its pictures too (the command's default)."""
     import contextlib
     import tempfile
     from pathlib import Path
 
     from cartpend_ocp.batch import run_batch
 
-    scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
+    scenarios = sweep(case, runs, intervals=intervals, warm_start=guess)
     named = [s.model_copy(update={"name": f"{case}-{i:03d}"}) for i, s in enumerate(scenarios)]
     start = "neighbour" if mode == "neighbour" else "own"
     cluster = _dask_cluster(workers) if dask else contextlib.nullcontext()
@@ -229,13 +238,16 @@ def batch_throughput(
         scheduler = local.scheduler_address if dask else None
         begin = time.perf_counter()
         result = run_batch(
-            named, Path(out), workers, plots=False, reuse_workers=mode != "rebuild",
+            named, Path(out), workers, plots=plots, reuse_workers=mode != "rebuild",
             warm_start=start, scheduler=scheduler,
         )  # fmt: skip
         wall = time.perf_counter() - begin
+        pictures = len(list(Path(out).glob("*/plots/*.png")))
     summaries = [o.summary for o in result.outcomes]
     return {
         **_throughput(case, intervals, runs, workers, mode, wall),
+        "plots": plots,
+        "pictures": pictures,
         "solved": result.count("solved"),
         "neighbour_starts": sum(s.get("warm_start") == "neighbour" for s in summaries),
         "processes": len({s["run"]["pid"] for s in summaries}),
@@ -243,6 +255,16 @@ def batch_throughput(
         "median_iterations": float(np.median([s["iterations"] for s in summaries])),
         "nlp_seconds": float(sum(s["build_seconds"] + s["solve_seconds"] for s in summaries)),
     }
+
+
+def pictures(plan: list[tuple[str, int, int, str]]) -> list[dict[str, Any]]:
+    """What drawing each run's pictures costs a batch: :func:`batch_throughput` on one reused
+    worker, without and with plots, for each ``(case, runs, intervals, guess)`` of ``plan``."""
+    return [
+        batch_throughput(case, runs, intervals, 1, "reuse", plots=plots, guess=guess)
+        for case, runs, intervals, guess in plan
+        for plots in (False, True)
+    ]
 
 
 def dask_throughput(runs: int, intervals: int) -> list[dict[str, Any]]:

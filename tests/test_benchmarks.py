@@ -39,6 +39,10 @@ def test_quick_benchmark_writes_results(tmp_path):
     assert all(t["neighbour_starts"] > 0 for t in dask if t["mode"] == "dask-neighbour")
     assert all(t["solved"] == t["runs"] and t["processes"] <= t["workers"] for t in dask)
     assert 0 < results["parallel_capacity"]["ratio"] < 2.5
+    pictures = results["pictures"]
+    assert [t["plots"] for t in pictures] == [False, True]
+    assert [t["pictures"] for t in pictures] == [0, 3 * pictures[1]["runs"]]
+    assert all(t["solved"] == t["runs"] for t in pictures)
     report = (tmp_path / "results.md").read_text()
     for heading in (
         "## Headline",
@@ -46,6 +50,7 @@ def test_quick_benchmark_writes_results(tmp_path):
         "## Warm starts",
         "## Batch throughput",
         "on Dask",
+        "## What pictures cost a batch",
     ):
         assert heading in report
     assert "nan" not in report.split("## Targets")[1].split("##")[0]
