@@ -12,7 +12,13 @@ symbolic differentiation of the whole mesh that a plain ``nlpsol`` of the expand
 (0.3 s at N = 100, 1.4 s at N = 400 on this machine).
 
 :func:`derivative_functions` returns the ``grad_f``, ``jac_g`` and ``hess_lag`` Functions in the
-signatures CasADi's Ipopt interface expects (``nlpsol`` options of those names).
+signatures CasADi's Ipopt interface expects (``nlpsol`` options of those names). The interface
+asks ``jac_g`` for the Jacobian alone (it passes no buffer for the signature's ``g`` output,
+as CasADi's other solver interfaces do), but a virtual machine computes every output it has:
+so ``jac_g``'s ``g`` has the rows' shape and no nonzeros, and the Jacobian is computed without
+the rows (an interval's Jacobian in 322 SX instructions instead of 473 with the rows on Kelly's
+swing-up, 1645 instead of 2152 on the obstacle course). Ipopt's constraint values come from
+the NLP's own ``g``.
 """
 
 from __future__ import annotations
@@ -76,7 +82,7 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     fractions = problem.fractions[None, :]
     n_rows = problem.interval.size1_out(0)
     jac, hess = _scatters(problem, local)
-    rows, jac_nz = local["jac_nz"].map(N)(z, p, fractions)
+    jac_nz = local["jac_nz"].map(N)(z, p, fractions)
     lam = ca.reshape(lam_g, n_rows, N)
     hess_nz = local["hess_nz"].map(N)(z, p, lam_f, lam, fractions)
     f = problem.nlp["f"]
@@ -84,7 +90,11 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     return {
         "grad_f": ca.Function("nlp_grad_f", [w, p], [f, gradient], ["x", "p"], ["f", "grad"]),
         "jac_g": ca.Function(
-            "nlp_jac_g", [w, p], [ca.vec(rows), jac(ca.vec(jac_nz))], ["x", "p"], ["g", "jac"]
+            "nlp_jac_g",
+            [w, p],
+            [ca.MX(n_rows * N, 1), jac(ca.vec(jac_nz))],  # g: unread, so no nonzeros
+            ["x", "p"],
+            ["g", "jac"],
         ),
         "hess_lag": ca.Function(
             "nlp_hess_l",
@@ -97,14 +107,12 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
 
 
 def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
-    """One interval's rows with their Jacobian, and its Lagrangian Hessian's lower triangle.
+    """One interval's Jacobian, and its Lagrangian Hessian's lower triangle.
 
-    The rows come with the Jacobian: Ipopt's ``jac_g`` returns ``g`` too, and in one SX
-    function they share their intermediate values. Of the two exact Hessians, the symmetric
-    one (``casadi.hessian``, star colouring) and the lower triangle of the Jacobian of the
-    gradient (plain colouring), the one with fewer SX instructions is kept: the latter on
-    Kelly's swing-up (536 instead of 659 at degree 3), the former on the obstacle course
-    (1967 instead of 2101).
+    Of the two exact Hessians, the symmetric one (``casadi.hessian``, star colouring) and the
+    lower triangle of the Jacobian of the gradient (plain colouring), the one with fewer SX
+    instructions is kept: the latter on Kelly's swing-up (536 instead of 659 at degree 3), the
+    former on the obstacle course (1967 instead of 2101).
     """
     z = ca.SX.sym("z", interval.size1_in(0))
     p = ca.SX.sym("p", interval.size1_in(1))
@@ -121,7 +129,7 @@ def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
     hess = min(hessians, key=lambda h: ca.Function("h", inputs, [_nonzeros(h)]).n_instructions())
     options = {"cse": True}  # common subexpressions: 7-14 % fewer instructions
     return {
-        "jac_nz": ca.Function("interval_jac", [z, p, fraction], [rows, _nonzeros(jac)], options),
+        "jac_nz": ca.Function("interval_jac", [z, p, fraction], [_nonzeros(jac)], options),
         "hess_nz": ca.Function("interval_hess", inputs, [_nonzeros(hess)], options),
         "jac": jac.sparsity(),
         "hess": hess.sparsity(),

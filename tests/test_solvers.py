@@ -15,7 +15,7 @@ import pytest
 from cartpend_ocp import solvers
 from cartpend_ocp.config import load_scenario
 from cartpend_ocp.derivatives import derivative_functions
-from cartpend_ocp.guess import make_guess
+from cartpend_ocp.guess import initial_variables, make_guess
 from cartpend_ocp.optimise import solve_problem
 from cartpend_ocp.solvers import SolverCache, compiler
 from cartpend_ocp.transcription import CollocationProblem, Structure, scenario_parameters
@@ -57,7 +57,7 @@ FRICTION = {"cart_viscous": 0.3, "cart_coulomb": 0.2, "pendulum_coulomb": 0.01}
     ids=["course", "kelly", "kelly-friction"],
 )
 def test_assembled_derivatives_match_casadi_ad(config, friction):
-    """Rows, Jacobian and Hessian assembled per interval equal CasADi's AD of the whole NLP,
+    """The Jacobian and Hessian assembled per interval equal CasADi's AD of the whole NLP,
     for the friction-free structures and the general one."""
     scenario = _with(load_scenario(CONFIGS / config), intervals=4, degree=3)
     model = scenario.model.friction.model_copy(update=friction)
@@ -79,10 +79,30 @@ def test_assembled_derivatives_match_casadi_ad(config, friction):
     g_ref, jac_ref, hess_ref = (m.full() for m in reference(w, p, lam))
     g, jac = functions["jac_g"](w, p)
     hess = functions["hess_lag"](w, p, 0.7, lam)
-    np.testing.assert_allclose(g.full(), g_ref, rtol=1e-12, atol=1e-12)
+    assert g.shape == g_ref.shape and g.nnz() == 0  # Ipopt reads jac_g's Jacobian alone
     np.testing.assert_allclose(jac.full(), jac_ref, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(hess.full(), hess_ref, rtol=1e-10, atol=1e-10)
     assert hess.sparsity().is_triu()
+
+
+def test_ipopt_reads_only_the_jacobian_of_jac_g(kelly):
+    """With NaN as ``jac_g``'s (unread) ``g``, Ipopt takes the steps it takes with CasADi's own
+    derivatives of the whole NLP: same iterations, same optimum."""
+    problem = CollocationProblem(Structure.of(kelly))
+    functions = derivative_functions(problem)
+    w, p = problem.nlp["x"], problem.nlp["p"]
+    nan = ca.MX(ca.DM.nan(problem.nlp["g"].numel(), 1))
+    jac = functions["jac_g"](w, p)[1]
+    functions["jac_g"] = ca.Function("nlp_jac_g", [w, p], [nan, jac], ["x", "p"], ["g", "jac"])
+    x0 = initial_variables(problem, kelly, make_guess(kelly, "linear")).vector()
+    args = {**problem.bounds(kelly), "x0": x0, "p": scenario_parameters(kelly)}
+    quiet = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    ours = ca.nlpsol("ours", "ipopt", problem.nlp, {**quiet, **functions})
+    theirs = ca.nlpsol("theirs", "ipopt", problem.nlp, quiet)
+    a, b = ours(**args), theirs(**args)
+    assert ours.stats()["success"] and theirs.stats()["success"]
+    assert ours.stats()["iter_count"] == theirs.stats()["iter_count"]
+    np.testing.assert_allclose(a["x"].full(), b["x"].full(), atol=1e-7)
 
 
 def test_reused_solver_matches_a_fresh_one(kelly):

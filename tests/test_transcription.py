@@ -132,8 +132,8 @@ def test_friction_free_structure_matches_the_general_one_without_friction(config
         nlp = problem.nlp
         g = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(w, p)
         functions = derivative_functions(problem)
-        rows, jac = functions["jac_g"](w, p)
-        values.append([g, rows, jac, functions["hess_lag"](w, p, 0.7, lam)])
+        jac = functions["jac_g"](w, p)[1]
+        values.append([g, jac, functions["hess_lag"](w, p, 0.7, lam)])
     for a, b in zip(*values, strict=True):
         np.testing.assert_allclose(a.full(), b.full(), rtol=1e-12, atol=1e-12)
-    assert values[0][2].nnz() < values[1][2].nnz()
+    assert values[0][1].nnz() < values[1][1].nnz()
