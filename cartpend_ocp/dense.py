@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.simulate import cvodes_options, integrate_intervals
+from cartpend_ocp.simulate import cvodes_options, integrate_intervals, unit_time_ode
 from cartpend_ocp.trajectory import StateSampler, Trajectory
 
 DENSE_SAMPLES = 2000
@@ -133,7 +133,6 @@ def simulated_states(model: CartPendulum, trajectory: Trajectory, parts: int) ->
 @lru_cache(maxsize=32)
 def _grid_integrator(model: CartPendulum, parts: int) -> ca.Function:
     """CVODES ``(x0[4], p=[F, h]) -> xf[4 x (parts-1)]`` at ``j/parts`` of an interval."""
-    s, p = ca.SX.sym("s", 4), ca.SX.sym("p", 2)
-    dae = {"x": s, "p": p, "ode": p[1] * model.rhs(s, p[0])}
     grid = list(np.arange(1, parts) / parts)
+    dae = unit_time_ode(model)
     return ca.integrator("dense_interval", "cvodes", dae, 0.0, grid, cvodes_options())
