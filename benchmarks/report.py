@@ -340,9 +340,9 @@ def batch_table(rows: list[dict[str, Any]]) -> str:
     note = (
         "The real `run_batch` of `cartpend-ocp batch` (no plots): every run writes its run "
         "directory (analytic trajectory, solve with the default continuation, verification, "
-        "comparison, files); `seconds` includes starting the worker processes. The wall time "
-        "of a run is mostly its post-processing (analytic comparison, verification), not its "
-        "build and solve. *On Dask*: the same with `scheduler=` a `LocalCluster` of "
+        "comparison, files); `seconds` includes starting the worker processes. About half of "
+        "a run's wall time is its post-processing (analytic comparison, verification), the "
+        "rest its build and solve. *On Dask*: the same with `scheduler=` a `LocalCluster` of "
         "single-threaded worker processes on this machine, started before the clock; each "
         "Dask worker produces its runs in worker processes of its own, reused run after run "
         "(`isolate.WorkerPool`), and with `--warm-start neighbour` each chain is one Dask task; "
