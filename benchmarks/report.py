@@ -64,11 +64,13 @@ stays in its first basin and its time grows about linearly in N (`course-dual` r
 optima a few per cent worse. The better optimum belongs to the finer mesh, not to the line
 form: started from the line form's N = 100 solution, the dual form too moves at N = 200 to
 26.02 (75 iterations; 27.49 on N = 100), and skipping a rung costs more (50 -> 200: 186 fine
-iterations, 100 -> 200: 143). The ladder's peak memory is above one solve's (N = 200: 77 MiB
-over the imports against 55); the coarse meshes' solvers, kept in the cache for the next run of
-a batch, are the smaller part of that (with a cache of one solver the peak was 70 MiB). What
-the meshes hold is bounded by N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes
-the step from one mesh at N = 50 to two at N = 100.
+iterations, 100 -> 200: 143). The ladder's peak memory is above one solve's (N = 200, in one
+process: 84 MiB over the imports against 63). About a third of the difference is the coarse
+meshes' solvers, kept in the cache for the next run of a batch (78 MiB with a cache of one
+solver), about half the heap that glibc keeps after the coarse solves (69 MiB with that and
+`malloc_trim` before each solve; not done in the package). What the meshes hold is bounded by
+N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes the step from one mesh at
+N = 50 to two at N = 100.
 
 Why an iteration costs more than one factorisation: in about two thirds of them (the first
 52 of 76 at N = 100 in one solve) MUMPS finds one or two negative eigenvalues more than Ipopt
