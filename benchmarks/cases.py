@@ -1,6 +1,6 @@
 """The benchmark problems: Kelly's swing-up and the default obstacle course, and their variants.
 
-Every case is a :class:`~cartpend_ocp.config.Scenario` loaded from ``configs/`` and changed only
+Every case is a :class:`~cartpend_ocp.scenario.schema.Scenario` loaded from ``configs/`` and changed only
 in the keys a benchmark varies (mesh, degree, warm start, a swept parameter).
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.config import Scenario, load_scenario
+from cartpend_ocp.scenario.schema import Scenario, load_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 CASES = {

@@ -17,11 +17,11 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from cartpend_ocp.config import Scenario
-from cartpend_ocp.guess import make_guess
-from cartpend_ocp.ladder import coarse_meshes, solve_on_ladder
-from cartpend_ocp.optimise import Solution
-from cartpend_ocp.solvers import SolverCache
+from cartpend_ocp.nlp.solvers import SolverCache
+from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.guess import make_guess
+from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
+from cartpend_ocp.solve.single import Solution
 
 _TIMING_LINE = re.compile(r"^\s*([A-Za-z0-9 ]+?)\.{2,}:\s+\S+ \(sys:\s+\S+ wall:\s+(\S+)\)")
 
@@ -70,7 +70,7 @@ def time_shares(log: str) -> dict[str, float]:
 
 def build_and_solve(scenario: Scenario, guess: str = "linear") -> dict[str, Any]:
     """Build fresh problems and solvers for ``scenario`` and solve it from ``guess``, by way of
-    its coarse meshes if it has any (``ocp.coarse_meshes``, :mod:`cartpend_ocp.ladder`); the
+    its coarse meshes if it has any (``ocp.coarse_meshes``, :mod:`cartpend_ocp.solve.ladder`); the
     figures, ``build_seconds`` and ``solve_seconds`` summed over the meshes, ``wall_seconds``
     everything from the guess on (with the bounds, the starts and the verification)."""
     cache = SolverCache()

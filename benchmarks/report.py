@@ -310,7 +310,7 @@ def throughput_table(rows: list[dict[str, Any]]) -> str:
         "Each run: guess, solve and the independent verification (CVODES per interval), "
         "in persistent worker processes (multiprocessing, spawn), timed after start-up; one "
         "Ipopt attempt per run. *Neighbour warm start*: the sweep cut in order into chains of "
-        "`cartpend_ocp.batch.CHAIN_LENGTH` runs, a chain solved in order by one worker, each "
+        "`cartpend_ocp.runs.batch.CHAIN_LENGTH` runs, a chain solved in order by one worker, each "
         "run from the previous solved run's primal-dual point (the first of a chain, or one "
         "whose neighbour start is not verified, from its own warm start). With 2 workers on "
         "this shared 2-core machine the build + solve sums grow with the contention.\n"

@@ -11,9 +11,9 @@ from baseline_opti import build_and_solve as baseline_build_and_solve
 from cases import neighbour, scenario, sweep
 from measure import Spread, build_and_solve, figures, in_fresh_process, repeat
 
-from cartpend_ocp.optimise import solve_problem, solve_scenario
-from cartpend_ocp.solvers import DEFAULT_CACHE, compiler, single_threaded_blas
-from cartpend_ocp.transcription import Structure
+from cartpend_ocp.nlp.solvers import DEFAULT_CACHE, compiler, single_threaded_blas
+from cartpend_ocp.nlp.transcription import Structure
+from cartpend_ocp.solve.single import solve_problem, solve_scenario
 
 
 # --- build and solve against N ---------------------------------------------------------------
@@ -114,7 +114,7 @@ def _from_neighbour(case, base, source, repeats: int) -> dict[str, Any]:
 
 
 def _mesh_continuation(base, intervals: int) -> dict[str, Any]:
-    """The package's mesh continuation (:mod:`cartpend_ocp.ladder`) from the scenario's own
+    """The package's mesh continuation (:mod:`cartpend_ocp.solve.ladder`) from the scenario's own
     warm start: N/2 intervals first, then N from that solution."""
     laddered = base.with_changes(ocp={"coarse_meshes": (intervals // 2,)})
     begin = time.perf_counter()
@@ -145,7 +145,7 @@ def throughput(case: str, runs: int, intervals: int, workers: int, mode: str) ->
     the sweep), else one run each."""
     import multiprocessing
 
-    from cartpend_ocp.batch import CHAIN_LENGTH
+    from cartpend_ocp.runs.batch import CHAIN_LENGTH
 
     scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
     length = CHAIN_LENGTH if mode == "neighbour" else 1
@@ -169,7 +169,7 @@ def throughput(case: str, runs: int, intervals: int, workers: int, mode: str) ->
 
 
 def _warm_up() -> None:
-    import cartpend_ocp.optimise  # noqa: F401
+    import cartpend_ocp.solve.single  # noqa: F401
 
 
 def _sleep(seconds: float) -> None:
@@ -228,7 +228,7 @@ def batch_throughput(
     import tempfile
     from pathlib import Path
 
-    from cartpend_ocp.batch import run_batch
+    from cartpend_ocp.runs.batch import run_batch
 
     scenarios = sweep(case, runs, intervals=intervals, warm_start=guess)
     named = [s.model_copy(update={"name": f"{case}-{i:03d}"}) for i, s in enumerate(scenarios)]

@@ -5,7 +5,7 @@ and a direct-collocation NLP solved with Ipopt that keeps the rod clear of obsta
 on its rail and the force within the motor's limit.
 """
 
-from cartpend_ocp.model import STATE_NAMES, CartPendulum, Friction
+from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
 
 __all__ = ["STATE_NAMES", "CartPendulum", "Friction"]
 __version__ = "0.1.0"

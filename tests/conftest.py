@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from cartpend_ocp.config import Scenario, load_scenario
-from cartpend_ocp.model import CartPendulum, Friction
+from cartpend_ocp.physics.model import CartPendulum, Friction
+from cartpend_ocp.scenario.schema import Scenario, load_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

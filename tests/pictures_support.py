@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cartpend_ocp.config import Scenario, load_scenario
-from cartpend_ocp.trajectory import Phase, Trajectory
+from cartpend_ocp.physics.trajectory import Phase, Trajectory
+from cartpend_ocp.scenario.schema import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 COURSE = ROOT / "configs" / "obstacle_course.yaml"

@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from cartpend_ocp.config import Scenario
+from cartpend_ocp.scenario.schema import Scenario
 
 SMALL: dict[str, Any] = {
     "name": "small",
@@ -73,7 +73,7 @@ def sweep_file(folder: Path, name: str = "sweep", sweep: dict | None = None) -> 
 
 def real_solve(scenario: Scenario) -> Any:
     """The package's solver."""
-    from cartpend_ocp.optimise import solve_scenario
+    from cartpend_ocp.solve.single import solve_scenario
 
     return solve_scenario(scenario)
 
@@ -138,10 +138,10 @@ def batch_process(paths: list[Path], out: Path, *args: str, solve: str = "slow_s
     and the batch finish with exit 0."""
     script = (
         "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
-        "import sys, cartpend_ocp.batch as b, run_support\n"
+        "import sys, cartpend_ocp.runs.batch as b, run_support\n"
         "real = b.run_batch\n"
         f"b.run_batch = lambda *a, **k: real(*a, solve_fn=run_support.{solve}, **k)\n"
-        "from cartpend_ocp.cli import main\n"
+        "from cartpend_ocp.cli.main import main\n"
         "sys.exit(main(sys.argv[1:]))\n"
     )
     command = [sys.executable, "-c", script, "batch", *map(str, paths), "--out", str(out), *args]

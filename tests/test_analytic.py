@@ -8,7 +8,17 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cartpend_ocp.analytic import (
+from cartpend_ocp.physics.model import CartPendulum
+from cartpend_ocp.physics.obstacles import rod_distance
+from cartpend_ocp.physics.simulate import (
+    integrate_interval,
+    integrate_intervals,
+    simulate,
+    state_event,
+)
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.scenario.schema import Scenario, parse_scenario
+from cartpend_ocp.seed.analytic import (
     TARGET_MARGIN,
     AnalyticSolution,
     analytic_trajectory,
@@ -16,11 +26,6 @@ from cartpend_ocp.analytic import (
     choose_target_angle,
     raise_force,
 )
-from cartpend_ocp.config import Scenario, parse_scenario
-from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.obstacles import rod_distance
-from cartpend_ocp.simulate import integrate_interval, integrate_intervals, simulate, state_event
-from cartpend_ocp.trajectory import Trajectory
 
 TARGETS = [math.pi + 0.4, math.pi + 1.3, math.pi + 2.0, math.pi - 0.9, math.pi - 1.6]
 
@@ -220,7 +225,7 @@ def test_dense_sampler_runs_once_per_swing(
     monkeypatch: pytest.MonkeyPatch, solution: AnalyticSolution
 ) -> None:
     """Thousands of times in the raise and the lowering cost one CVODES run per phase."""
-    import cartpend_ocp.analytic as analytic
+    import cartpend_ocp.seed.analytic as analytic
 
     calls = []
     real = analytic.integrate_grid

@@ -16,7 +16,7 @@ from pictures_support import (
 )
 from PIL import Image
 
-from cartpend_ocp import animate
+from cartpend_ocp.viz import animate
 
 FPS = 10
 
@@ -132,7 +132,7 @@ def test_animate_run_writes_a_gif_in_plots(tmp_path):
 
 
 def test_command_line_passes_fps_through(tmp_path, capsys):
-    from cartpend_ocp.cli import main
+    from cartpend_ocp.cli.main import main
 
     run_dir = synthetic_run(tmp_path / "run")
     assert main(["animate", str(run_dir), "--speed", "4", "--fps", "5"]) == 0

@@ -27,10 +27,10 @@ from run_support import (
     write_yaml,
 )
 
-from cartpend_ocp.batch import _Plan, neighbour_chains, run_batch, structure_key
-from cartpend_ocp.config import parse_scenario
-from cartpend_ocp.rundir import read_summary
-from cartpend_ocp.sweep import collect_runs, load_runs
+from cartpend_ocp.runs.batch import _Plan, neighbour_chains, run_batch, structure_key
+from cartpend_ocp.runs.rundir import read_summary
+from cartpend_ocp.scenario.schema import parse_scenario
+from cartpend_ocp.scenario.sweep import collect_runs, load_runs
 
 TIMING = {"seconds", "solve_seconds"}
 
@@ -143,7 +143,7 @@ def test_a_worker_goes_on_after_a_raise_and_is_replaced_after_a_crash(tmp_path: 
 def test_a_freed_worker_starts_its_next_run_before_the_supervisor_waits(
     tmp_path: Path, monkeypatch
 ):
-    from cartpend_ocp import batch
+    from cartpend_ocp.runs import batch
 
     started, waits = [], []
     begin, wait = batch._Slot.begin, batch._await_reply
@@ -449,7 +449,7 @@ def test_neighbour_chains_on_dask_match_the_local_ones(cluster, tmp_path: Path):
 
 
 def test_a_worker_pool_lends_live_workers_and_retires_spent_or_dead_ones():
-    from cartpend_ocp.isolate import WorkerPool
+    from cartpend_ocp.runs.workers import WorkerPool
 
     pool = WorkerPool(recycle=2)
     first = pool.take(None)

@@ -19,11 +19,11 @@ from pathlib import Path
 import pytest
 from pictures_support import ROOT, assert_real_image
 
-from cartpend_ocp.cli import main
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.report import violations, write_report
-from cartpend_ocp.rundir import safe_name
-from cartpend_ocp.verify import DEFAULT_TOLERANCES as TOL
+from cartpend_ocp.check.verify import DEFAULT_TOLERANCES as TOL
+from cartpend_ocp.cli.main import main
+from cartpend_ocp.runs.report import violations, write_report
+from cartpend_ocp.runs.rundir import safe_name
+from cartpend_ocp.scenario.schema import load_scenario
 
 SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
 LIMIT_TOLERANCE = {"rail": TOL.rail, "clearance": TOL.clearance, "force": TOL.force}

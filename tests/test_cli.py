@@ -15,8 +15,8 @@ import yaml
 from run_support import course as small_course
 from run_support import small, sweep_file, write_yaml
 
-from cartpend_ocp.cli import main
-from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.cli.main import main
+from cartpend_ocp.physics.trajectory import Trajectory
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 COURSE = small_course()
@@ -125,7 +125,7 @@ def test_bad_batch_options(args, tmp_path: Path, capsys):
 
 
 def test_an_unreachable_scheduler_is_bad_input(tmp_path: Path, capsys, monkeypatch):
-    monkeypatch.setattr("cartpend_ocp.batch.CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr("cartpend_ocp.runs.batch.CONNECT_TIMEOUT", "1s")
     path = sweep_file(tmp_path)
     command = ["batch", str(path), "--out", str(tmp_path / "runs"), "--scheduler"]
     assert main([*command, "tcp://127.0.0.1:9"]) == 2

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 from run_support import CONTRACT_KEYS
 
-from cartpend_ocp.analytic import analytic_trajectory
-from cartpend_ocp.compare import compare, objective_of, summarise
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.optimise import solve_scenario
+from cartpend_ocp.check.figures import compare, objective_of, summarise
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.seed.analytic import analytic_trajectory
+from cartpend_ocp.solve.single import solve_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.continuation import scaled_obstacles
-from cartpend_ocp.optimise import solve_scenario
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.continuation import scaled_obstacles
+from cartpend_ocp.solve.single import solve_scenario
 
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 CASES = ("obstacle_at_start", "narrow_window", "tight_force")
@@ -42,9 +42,9 @@ def test_homotopy_scales_obstacles_about_their_centres(default_scenario):
 def test_a_neighbours_iterate_is_tried_first_and_given_up_for_the_own_warm_start():
     from run_support import small
 
-    from cartpend_ocp.config import parse_scenario
-    from cartpend_ocp.continuation import solve_with_continuation
-    from cartpend_ocp.optimise import Iterate
+    from cartpend_ocp.scenario.schema import parse_scenario
+    from cartpend_ocp.solve.continuation import solve_with_continuation
+    from cartpend_ocp.solve.single import Iterate
 
     first = parse_scenario(small(name="first"))
     second = parse_scenario(small(name="second", model={**small()["model"], "pendulum_mass": 0.21}))

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from pictures_support import synthetic_run
 
-from cartpend_ocp import animate, dense, plots
-from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.portrait import plot_portrait
-from cartpend_ocp.simulate import integrate_interval, simulate
-from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.physics import dense
+from cartpend_ocp.physics.model import CartPendulum
+from cartpend_ocp.physics.simulate import integrate_interval, simulate
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.seed.portrait import plot_portrait
+from cartpend_ocp.viz import animate, plots
 
 TOLERANCE = 1e-9
 """Largest state difference [m, rad, m/s, rad/s] allowed between two exact re-simulations

@@ -8,7 +8,7 @@ process per run; and the transfer's sweep solved in neighbour chains (each run f
 solved run of its chain) must agree to 1e-9 between one and two workers. Each batch run's
 summary is then checked against its ``trajectory.csv`` by an independent re-simulation: each
 interval integrated from its node under the CSV's piecewise-constant force
-(:func:`cartpend_ocp.simulate.integrate_interval`), the rail, the force and the rod's distance
+(:func:`cartpend_ocp.physics.simulate.integrate_interval`), the rail, the force and the rod's distance
 to the obstacles checked on the simulated path.
 """
 
@@ -24,13 +24,13 @@ import pytest
 import yaml
 from run_support import course, small, write_yaml
 
-from cartpend_ocp.batch import run_batch
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.obstacles import rod_distance
-from cartpend_ocp.simulate import integrate_interval
-from cartpend_ocp.sweep import collect_runs
-from cartpend_ocp.trajectory import Trajectory
-from cartpend_ocp.verify import DEFAULT_TOLERANCES as TOL
+from cartpend_ocp.check.verify import DEFAULT_TOLERANCES as TOL
+from cartpend_ocp.physics.obstacles import rod_distance
+from cartpend_ocp.physics.simulate import integrate_interval
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.runs.batch import run_batch
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.scenario.sweep import collect_runs
 
 SUBSTEPS = 8
 """Simulated points per interval for the dense checks."""

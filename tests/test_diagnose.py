@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.diagnose import diagnose
-from cartpend_ocp.guess import linear_guess
-from cartpend_ocp.obstacles import rod_distance
-from cartpend_ocp.optimise import check_feasibility
+from cartpend_ocp.check.diagnose import diagnose
+from cartpend_ocp.physics.obstacles import rod_distance
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.guess import linear_guess
+from cartpend_ocp.solve.single import check_feasibility
 
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 

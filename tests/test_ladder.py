@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import pytest
 
-import cartpend_ocp.ladder as ladder
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.guess import make_guess
-from cartpend_ocp.ladder import COARSE_TOL, FINER_MU_INIT, coarse_meshes, on_mesh, solve_on_ladder
-from cartpend_ocp.optimise import converged, solve_scenario
+import cartpend_ocp.solve.ladder as ladder
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.guess import make_guess
+from cartpend_ocp.solve.ladder import (
+    COARSE_TOL,
+    FINER_MU_INIT,
+    coarse_meshes,
+    on_mesh,
+    solve_on_ladder,
+)
+from cartpend_ocp.solve.single import converged, solve_scenario
 from tests.conftest import CONFIGS
 
 

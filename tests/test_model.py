@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cartpend_ocp.model import CartPendulum
+from cartpend_ocp.physics.model import CartPendulum
 
 
 def newton_euler(model: CartPendulum, s: np.ndarray, force: float) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cartpend_ocp.obstacles import Box, Circle, segment_distance
+from cartpend_ocp.physics.obstacles import Box, Circle, segment_distance
 
 BOX = Box(x=(-0.08, 0.02), y=(-1.0, -0.1))
 SAMPLES = 20_001

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from cartpend_ocp.config import load_scenario, parse_scenario
-from cartpend_ocp.optimise import solve_scenario
-from cartpend_ocp.transcription import separating_lines
+from cartpend_ocp.nlp.transcription import separating_lines
+from cartpend_ocp.scenario.schema import load_scenario, parse_scenario
+from cartpend_ocp.solve.single import solve_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -137,7 +137,7 @@ def test_previous_run_csv_warm_start(kelly, kelly_solutions, tmp_path):
 def test_separating_lines_certify_the_distance():
     """A line found from the geometry bounds the exact rod distance from below."""
     scenario = load_scenario(CONFIGS / "obstacle_course.yaml")
-    from cartpend_ocp.obstacles import rod_distance
+    from cartpend_ocp.physics.obstacles import rod_distance
 
     rng = np.random.default_rng(1)
     states = np.column_stack(

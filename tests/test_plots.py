@@ -17,8 +17,8 @@ from pictures_support import (
     synthetic_run,
 )
 
-from cartpend_ocp import plots
-from cartpend_ocp.config import load_scenario
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.viz import plots
 
 
 @pytest.fixture(scope="module")
@@ -168,7 +168,7 @@ def test_load_run_restores_phases_and_labels(tmp_path):
 
 def test_load_run_without_stored_phases_recomputes_them(tmp_path):
     """Run directories from before summary.json listed the phases still get them."""
-    from cartpend_ocp.analytic import analytic_trajectory
+    from cartpend_ocp.seed.analytic import analytic_trajectory
 
     run_dir = synthetic_run(tmp_path / "run")
     summary = json.loads((run_dir / "summary.json").read_text())

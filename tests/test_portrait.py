@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.portrait import PATH_SAMPLES, equilibria, plot_portrait, separatrices
-from cartpend_ocp.simulate import simulate, state_event
-from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.physics.model import CartPendulum
+from cartpend_ocp.physics.simulate import simulate, state_event
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.seed.portrait import PATH_SAMPLES, equilibria, plot_portrait, separatrices
 
 
 def potential(model: CartPendulum, theta: np.ndarray, force: float) -> np.ndarray:

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cartpend_ocp.compare import summarise
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.optimise import solve_scenario
-from cartpend_ocp.refine import split
+from cartpend_ocp.check.figures import summarise
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.refine import split
+from cartpend_ocp.solve.single import solve_scenario
 
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 

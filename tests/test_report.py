@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from pictures_support import course, smooth_move, write_run
 
-from cartpend_ocp import report
+from cartpend_ocp.runs import report
 
 SUMMARY = {
     "name": "obstacle-course",

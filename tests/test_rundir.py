@@ -11,8 +11,7 @@ from pathlib import Path
 import pytest
 from run_support import CONTRACT_KEYS, raising_solve, real_solve, small
 
-from cartpend_ocp.config import parse_scenario
-from cartpend_ocp.rundir import (
+from cartpend_ocp.runs.rundir import (
     DONE_MARK,
     clean_stale,
     commit,
@@ -23,6 +22,7 @@ from cartpend_ocp.rundir import (
     unpack,
     write_json,
 )
+from cartpend_ocp.scenario.schema import parse_scenario
 
 
 @pytest.fixture(scope="module")

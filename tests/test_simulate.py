@@ -6,9 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cartpend_ocp import simulate as simulate_module
-from cartpend_ocp.model import CartPendulum
-from cartpend_ocp.simulate import (
+from cartpend_ocp.physics import simulate as simulate_module
+from cartpend_ocp.physics.model import CartPendulum
+from cartpend_ocp.physics.simulate import (
     Event,
     integrate_grid,
     integrate_interval,
@@ -16,7 +16,7 @@ from cartpend_ocp.simulate import (
     simulate,
     state_event,
 )
-from cartpend_ocp.trajectory import Trajectory
+from cartpend_ocp.physics.trajectory import Trajectory
 
 SWINGING = np.array([0.1, np.pi - 1.2, 0.4, 3.0])
 

@@ -12,13 +12,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cartpend_ocp import solvers
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.derivatives import derivative_functions
-from cartpend_ocp.guess import initial_variables, make_guess
-from cartpend_ocp.optimise import solve_problem
-from cartpend_ocp.solvers import SolverCache, compiler
-from cartpend_ocp.transcription import CollocationProblem, Structure, scenario_parameters
+from cartpend_ocp.nlp import solvers
+from cartpend_ocp.nlp.derivatives import derivative_functions
+from cartpend_ocp.nlp.solvers import SolverCache, compiler
+from cartpend_ocp.nlp.transcription import CollocationProblem, Structure, scenario_parameters
+from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.guess import initial_variables, make_guess
+from cartpend_ocp.solve.single import solve_problem
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -169,8 +169,8 @@ def test_a_compiled_structure_is_loaded_without_deriving_it_again(kelly, tmp_pat
 def test_a_process_leaves_no_ipopt_log_behind(tmp_path):
     """Each built solver writes Ipopt's output to a temporary file; the process removes them."""
     script = (
-        "from cartpend_ocp.config import load_scenario\n"
-        "from cartpend_ocp.optimise import solve_scenario\n"
+        "from cartpend_ocp.scenario.schema import load_scenario\n"
+        "from cartpend_ocp.solve.single import solve_scenario\n"
         f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"
         "s = s.with_changes(ocp={'intervals': 20})\n"
         "solution = solve_scenario(s, guess='linear', continuation=False)\n"
@@ -185,8 +185,8 @@ _BLAS_THREADS = (
     "import ctypes, json\n"
     "from pathlib import Path\n"
     "import casadi as ca\n"
-    "from cartpend_ocp.config import load_scenario\n"
-    "from cartpend_ocp.optimise import solve_scenario\n"
+    "from cartpend_ocp.scenario.schema import load_scenario\n"
+    "from cartpend_ocp.solve.single import solve_scenario\n"
     "blas = ctypes.CDLL(str(Path(ca.__file__).parent / 'libcasadi-tp-openblas.so.0'))\n"
     "before = blas.openblas_get_num_threads()\n"
     f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"

@@ -10,9 +10,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from run_support import SMALL, small, sweep_file, write_yaml
 
-from cartpend_ocp.config import ScenarioError
-from cartpend_ocp.rundir import safe_name
-from cartpend_ocp.sweep import collect_runs, load_runs
+from cartpend_ocp.runs.rundir import safe_name
+from cartpend_ocp.scenario.schema import ScenarioError
+from cartpend_ocp.scenario.sweep import collect_runs, load_runs
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cartpend_ocp.trajectory import REFINE, Trajectory
+from cartpend_ocp.physics.trajectory import REFINE, Trajectory
 
 
 def _uniform_motion() -> Trajectory:

@@ -9,9 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.derivatives import derivative_functions
-from cartpend_ocp.transcription import (
+from cartpend_ocp.nlp.derivatives import derivative_functions
+from cartpend_ocp.nlp.transcription import (
     MODEL_PARAMETERS,
     CollocationProblem,
     Structure,
@@ -19,6 +18,7 @@ from cartpend_ocp.transcription import (
     line_variables,
     scenario_parameters,
 )
+from cartpend_ocp.scenario.schema import load_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

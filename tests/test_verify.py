@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cartpend_ocp.config import load_scenario
-from cartpend_ocp.simulate import integrate_interval
-from cartpend_ocp.trajectory import Trajectory
-from cartpend_ocp.verify import verify
+from cartpend_ocp.check.verify import verify
+from cartpend_ocp.physics.simulate import integrate_interval
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.scenario.schema import load_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -61,7 +61,7 @@ def test_dense_check_sees_rail_and_obstacle_between_nodes():
 
 
 def test_check_times_are_even_per_interval_and_never_needlessly_fine():
-    from cartpend_ocp.verify import Tolerances, check_times
+    from cartpend_ocp.check.verify import Tolerances, check_times
 
     t = np.array([0.0, 0.1, 0.1005, 0.2005])
     trajectory = Trajectory(t, np.zeros((4, 4)), np.zeros(4))

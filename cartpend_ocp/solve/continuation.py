@@ -1,0 +1,336 @@
+"""Attempts until a verified solution: warm starts, obstacle homotopy, coarse-to-fine mesh.
+
+:func:`solve_with_continuation` runs, in order and within ``solver.time_budget``, until one
+attempt ends verified:
+
+1. the requested warm start (``ocp.warm_start`` or the ``guess`` given), by way of the
+   coarse meshes of ``ocp.coarse_meshes`` (:mod:`cartpend_ocp.solve.ladder`), as every warm start;
+2. the other warm starts, in the order ``analytic``, ``pumping``, ``linear``;
+3. an obstacle homotopy: obstacles scaled about their centres and the clearance grown from
+   nothing to their real size, each step solved from the last (the geometry and clearance
+   are parameters of the one built problem, so every step reuses it), the step halved
+   after a failure;
+4. mesh continuation: a coarse mesh (``N / 4`` intervals) solved from each warm start in
+   turn, its collocation polynomial interpolated onto the fine mesh as the guess.
+
+Every attempt is capped by Ipopt's ``max_wall_time`` (at most what is left of the budget).
+An attempt that converges but fails the dense check between the nodes is refined
+(:mod:`cartpend_ocp.solve.refine`) before the next attempt is tried. Each attempt is recorded
+(:class:`~cartpend_ocp.solve.single.Attempt`); without a verified solution the result is the
+attempt closest to feasible, with its diagnosis (:mod:`cartpend_ocp.check.diagnose`), and the
+status ``infeasible`` when any attempt at the real obstacles ended with Ipopt declaring
+the problem infeasible.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
+
+from cartpend_ocp.check.diagnose import diagnose, violations
+from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances
+from cartpend_ocp.nlp.solvers import DEFAULT_CACHE
+from cartpend_ocp.nlp.transcription import Structure
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.guess import GUESS_NAMES, make_guess
+from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
+from cartpend_ocp.solve.refine import refine
+from cartpend_ocp.solve.single import (
+    DEFAULT_WALL_TIME,
+    Attempt,
+    Iterate,
+    Solution,
+    converged,
+    solve_from_neighbour,
+    solve_problem,
+)
+
+HOMOTOPY_STEP = 0.25
+"""First step of the obstacle scale in the homotopy."""
+HOMOTOPY_MIN_STEP = 1.0 / 32
+"""Smallest step before the homotopy gives up."""
+HOMOTOPY_START = 0.02
+"""Obstacle scale of the homotopy's first solve (nearly nothing)."""
+COARSE_FACTOR = 4
+"""The coarse mesh of the mesh continuation has ``N / COARSE_FACTOR`` intervals."""
+COARSE_MIN = 8
+"""Fewest intervals of the coarse mesh."""
+NEIGHBOUR_MAX_ITER = 100
+"""Most Ipopt iterations of the attempt from a neighbour's iterate (a neighbour far enough
+away to need more is better left to the scenario's own warm start)."""
+
+
+@dataclass
+class Clock:
+    """The time budget of one solve: wall time left, and each attempt's cap [s]."""
+
+    budget: float
+    attempt_cap: float
+    start: float
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> Clock:
+        """The budget ``solver.time_budget``, attempts capped by Ipopt's ``max_wall_time``."""
+        cap = float(scenario.solver.ipopt.get("max_wall_time", DEFAULT_WALL_TIME))
+        return cls(scenario.solver.time_budget, cap, time.perf_counter())
+
+    @property
+    def left(self) -> float:
+        """Seconds left of the budget."""
+        return self.budget - (time.perf_counter() - self.start)
+
+    def capped(self, scenario: Scenario) -> Scenario | None:
+        """``scenario`` with ``max_wall_time`` set to the cap, or None when time is up."""
+        cap = min(self.attempt_cap, self.left)
+        if cap < 0.5:
+            return None
+        ipopt = {**scenario.solver.ipopt, "max_wall_time": round(cap, 1)}
+        return scenario.with_changes(solver={"ipopt": ipopt})
+
+
+@dataclass
+class Run:
+    """What one continuation has done so far: the attempts and their solutions."""
+
+    scenario: Scenario
+    tolerances: Tolerances
+    clock: Clock
+    attempts: list[Attempt]
+    candidates: list[Solution]
+
+    def record(self, name: str, solution: Solution, seconds: float, real: bool = True) -> None:
+        """Keep an attempt; ``real``: solved at the real obstacles (a candidate result)."""
+        self.attempts.append(Attempt.of(name, solution, seconds))
+        if real and solution.trajectory is not None:
+            self.candidates.append(solution)
+
+
+def solve_with_continuation(
+    scenario: Scenario,
+    guess: Trajectory | str | None = None,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    *,
+    neighbour: Iterate | None = None,
+) -> Solution:
+    """The first verified solution of the attempts in the module docstring, or the closest.
+
+    The returned :class:`Solution` carries ``attempts`` (every attempt, in order) and, when
+    not solved, ``diagnosis`` (ranked violated constraints of its trajectory, then hints).
+    Its ``warm_start`` is ``neighbour`` when the attempt from ``neighbour`` was the one
+    verified.
+    """
+    run = Run(scenario, tolerances, Clock.of(scenario), [], [])
+    unreadable = _unreadable_file(scenario, guess)
+    if unreadable is not None:
+        return unreadable
+    if neighbour is not None:
+        solution = _from_neighbour(run, neighbour)
+        if solution is not None and solution.solved:
+            return replace(solution, attempts=tuple(run.attempts))
+    for attempt in _attempts(run, guess):
+        solution = attempt()
+        if solution is not None and solution.solved:
+            return replace(solution, attempts=tuple(run.attempts))
+        if run.clock.left < 0.5:
+            break
+    return _failure(run)
+
+
+def _unreadable_file(scenario: Scenario, guess: Trajectory | str | None) -> Solution | None:
+    """A failed solution when the warm start names a file that cannot be read (bad input,
+    not a hard problem: no fallbacks), else None."""
+    name = scenario.ocp.warm_start if guess is None else guess
+    if isinstance(name, Trajectory) or name in GUESS_NAMES:
+        return None
+    try:
+        make_guess(scenario, name)
+    except ValueError as err:
+        return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
+    return None
+
+
+def _attempts(run: Run, guess: Trajectory | str | None) -> Iterator[Callable[[], Solution]]:
+    """The attempts in order, each a call returning its solution (or None if skipped)."""
+    first = run.scenario.ocp.warm_start if guess is None else guess
+    yield lambda: _warm(run, first)
+    for name in GUESS_NAMES:
+        if name != first:
+            yield lambda name=name: _warm(run, name)
+    yield lambda: _homotopy(run)
+    yield lambda: _coarse_to_fine(run)
+
+
+def _from_neighbour(run: Run, neighbour: Iterate) -> Solution | None:
+    """One solve from a neighbouring run's primal-dual point (no refinement: a neighbour
+    start that is not verified at once gives way to the scenario's own warm start)."""
+    capped = run.clock.capped(_fewer_iterations(run.scenario, NEIGHBOUR_MAX_ITER))
+    if capped is None:
+        return None
+    began = time.perf_counter()
+    solution = solve_from_neighbour(capped, neighbour, run.tolerances)
+    run.record("neighbour", solution, time.perf_counter() - began)
+    return solution
+
+
+def _fewer_iterations(scenario: Scenario, most: int) -> Scenario:
+    if scenario.solver.max_iter <= most:
+        return scenario
+    return scenario.with_changes(solver={"max_iter": most})
+
+
+def _label(guess: Trajectory | str) -> str:
+    return guess.label or "trajectory" if isinstance(guess, Trajectory) else str(guess)
+
+
+def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
+    """A solve from a warm start (by way of the coarse meshes of :mod:`cartpend_ocp.solve.ladder`),
+    refined when only the dense check fails."""
+    name = _label(guess)
+    try:
+        start = make_guess(run.scenario, guess)
+    except Exception as err:  # a guess that cannot be made is a failed attempt
+        failed = Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
+        run.record(name, failed, 0.0, real=False)
+        return None
+    return _solve(run, name, run.scenario, start, coarse_meshes(run.scenario, guess))
+
+
+def _solve(
+    run: Run, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...] = ()
+) -> Solution | None:
+    """Solve the real scenario from ``start`` by way of ``meshes`` (:mod:`cartpend_ocp.solve.ladder`);
+    refine on a dense failure."""
+    climb = solve_on_ladder(
+        scenario, start, name, run.tolerances, meshes=meshes, capped=run.clock.capped
+    )
+    run.attempts.extend(climb.attempts())
+    solution = climb.solution
+    if solution is None:
+        return None
+    if solution.trajectory is not None:
+        run.candidates.append(solution)
+    if converged(solution) and not solution.solved:
+        return _refined(run, name, solution)
+    return solution
+
+
+def _refined(run: Run, name: str, solution: Solution) -> Solution | None:
+    """Mesh refinement of a converged solution that fails between the nodes."""
+    capped = run.clock.capped(run.scenario)
+    if capped is None:
+        return None
+    began = time.perf_counter()
+    refined = refine(capped, solution, run.tolerances, deadline=began + run.clock.left)
+    run.record(f"{name} + refinement", refined, time.perf_counter() - began)
+    return refined
+
+
+def _homotopy(run: Run) -> Solution | None:
+    """Grow the obstacles and the clearance from nearly nothing, each step from the last."""
+    began, steps, iterations = time.perf_counter(), 0, 0
+    scale, step, start = 0.0, HOMOTOPY_STEP, make_guess(run.scenario, "linear")
+    current, last = HOMOTOPY_START, None
+    problem = DEFAULT_CACHE.problem(Structure.of(run.scenario))
+    while step >= HOMOTOPY_MIN_STEP:
+        capped = run.clock.capped(scaled_obstacles(run.scenario, current))
+        if capped is None:
+            break
+        solution = solve_problem(problem, capped, start, "homotopy", run.tolerances)
+        steps, iterations = steps + 1, iterations + solution.iterations
+        if converged(solution):
+            scale, start, last = current, solution.trajectory, solution
+            if scale >= 1.0:
+                break
+            current = min(1.0, scale + step)
+        else:
+            step /= 2
+            current = scale + step
+    return _homotopy_result(run, last, scale, steps, iterations, time.perf_counter() - began)
+
+
+def _homotopy_result(run, last, scale, steps, iterations, seconds) -> Solution | None:
+    name = f"homotopy ({steps} steps, obstacles to {scale:.0%})"
+    if last is None:
+        failed = Solution("failed", "homotopy: no step converged", warm_start="homotopy")
+        run.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
+        return failed
+    if scale < 1.0:
+        run.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
+        return None
+    solution = replace(last, iterations=iterations, warm_start="homotopy")
+    run.record(name, solution, seconds)
+    if not solution.solved:
+        return _refined(run, "homotopy", solution)
+    return solution
+
+
+def _coarse_to_fine(run: Run) -> Solution | None:
+    """Solve on a coarse mesh from each warm start; the first that converges seeds the fine."""
+    ocp = run.scenario.ocp
+    intervals = max(COARSE_MIN, ocp.intervals // COARSE_FACTOR)
+    if intervals >= ocp.intervals:
+        return None
+    coarse = run.scenario.with_changes(ocp={"intervals": intervals})
+    problem = DEFAULT_CACHE.problem(Structure.of(coarse))
+    for name in GUESS_NAMES:
+        capped = run.clock.capped(coarse)
+        if capped is None:
+            return None
+        began = time.perf_counter()
+        try:
+            solution = solve_problem(problem, capped, make_guess(coarse, name), name)
+        except ValueError:
+            continue
+        label = f"coarse N={intervals} from {name}"
+        run.record(label, solution, time.perf_counter() - began, real=False)
+        if converged(solution):
+            return _solve(run, f"fine from {label}", run.scenario, solution.trajectory)
+    return None
+
+
+def scaled_obstacles(scenario: Scenario, scale: float) -> Scenario:
+    """``scenario`` with every obstacle scaled about its centre and the clearance by ``scale``."""
+    items = tuple(_scaled_item(item, scale) for item in scenario.obstacles.items)
+    clearance = scenario.obstacles.clearance * scale
+    obstacles = scenario.obstacles.model_copy(update={"items": items, "clearance": clearance})
+    return scenario.model_copy(update={"obstacles": obstacles})
+
+
+def _scaled_item(item, scale: float):
+    if item.box is not None:
+        box = item.box
+        spans = {k: _scaled_span(getattr(box, k), scale) for k in ("x", "y")}
+        return item.model_copy(update={"box": box.model_copy(update=spans)})
+    circle = item.circle.model_copy(update={"radius": item.circle.radius * scale})
+    return item.model_copy(update={"circle": circle})
+
+
+def _scaled_span(span: tuple[float, float], scale: float) -> tuple[float, float]:
+    centre, half = 0.5 * (span[0] + span[1]), 0.5 * (span[1] - span[0])
+    return (centre - scale * half, centre + scale * half)
+
+
+def _failure(run: Run) -> Solution:
+    """The attempt closest to feasible, with its diagnosis; ``infeasible`` if Ipopt said so."""
+    attempts = tuple(run.attempts)
+    if not run.candidates:
+        message = "no attempt produced a trajectory: " + "; ".join(a.message for a in attempts)
+        return Solution("failed", message, attempts=attempts)
+    best = min(run.candidates, key=lambda s: _worst(run.scenario, s, run.tolerances))
+    said_infeasible = any(c.status == "infeasible" for c in run.candidates)
+    status = "infeasible" if said_infeasible else best.status
+    diagnosis = diagnose(run.scenario, best.trajectory, run.tolerances)
+    message = (
+        f"no verified solution after {len(attempts)} attempts "
+        f"({', '.join(a.name + ': ' + a.status for a in attempts)}); closest: "
+        f"{best.warm_start}, {best.message}"
+    )
+    return replace(best, status=status, message=message, diagnosis=diagnosis, attempts=attempts)
+
+
+def _worst(scenario: Scenario, solution: Solution, tolerances: Tolerances) -> float:
+    """The largest violation severity of a solution's trajectory (0 when none)."""
+    found = violations(scenario, solution.trajectory, tolerances)
+    return max((v.severity for v in found), default=0.0)
