@@ -19,9 +19,10 @@ from typing import Any
 
 from cartpend_ocp.nlp.solvers import SolverCache
 from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
-from cartpend_ocp.solve.single import Solution
+from cartpend_ocp.solve.result import Solution
 
 _TIMING_LINE = re.compile(r"^\s*([A-Za-z0-9 ]+?)\.{2,}:\s+\S+ \(sys:\s+\S+ wall:\s+(\S+)\)")
 
@@ -77,7 +78,8 @@ def build_and_solve(scenario: Scenario, guess: str = "linear") -> dict[str, Any]
     begin = time.perf_counter()
     start = make_guess(scenario, guess)
     meshes = coarse_meshes(scenario, guess)
-    solution = solve_on_ladder(scenario, start, guess, meshes=meshes, cache=cache).solution
+    context = SolveContext.start(scenario, cache=cache)
+    solution = solve_on_ladder(scenario, start, guess, context, meshes=meshes).solution
     wall = time.perf_counter() - begin
     return {
         **figures(solution),

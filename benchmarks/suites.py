@@ -11,9 +11,9 @@ from baseline_opti import build_and_solve as baseline_build_and_solve
 from cases import neighbour, scenario, sweep
 from measure import Spread, build_and_solve, figures, in_fresh_process, repeat
 
-from cartpend_ocp.nlp.solvers import DEFAULT_CACHE, compiler, single_threaded_blas
-from cartpend_ocp.nlp.transcription import Structure
-from cartpend_ocp.solve.single import solve_problem, solve_scenario
+from cartpend_ocp.nlp.jit import compiler
+from cartpend_ocp.nlp.solvers import shared_cache, single_threaded_blas
+from cartpend_ocp.solve.api import solve_scenario
 
 
 # --- build and solve against N ---------------------------------------------------------------
@@ -102,11 +102,12 @@ def warm_starts(case: str, intervals: int, repeats: int) -> dict[str, Any]:
 def _from_neighbour(case, base, source, repeats: int) -> dict[str, Any]:
     """Re-solve the built NLP for a neighbouring scenario from ``source``'s primal-dual point."""
     other = neighbour(case, base)
-    problem = DEFAULT_CACHE.problem(Structure.of(other))
-    solve_problem(problem, other, None, iterate=source.iterate)  # builds the warm solver
-    runs = [
-        figures(solve_problem(problem, other, None, iterate=source.iterate)) for _ in range(repeats)
-    ]
+
+    def resolve():
+        return solve_scenario(other, neighbour=source.iterate, continuation=False)
+
+    resolve()  # builds the warm solver
+    runs = [figures(resolve()) for _ in range(repeats)]
     out = dict(runs[-1])
     out["solve_seconds"] = asdict(Spread.of([r["solve_seconds"] for r in runs]))
     out["change"] = "pendulum mass +3 %"
@@ -184,11 +185,10 @@ def _sweep_chain(item) -> list[dict[str, Any]]:
     out, previous = [], None
     for scenario_ in chain:
         if mode == "rebuild":
-            DEFAULT_CACHE.clear()
+            shared_cache().clear()
         solution, nlp = None, 0.0
         if previous is not None:
-            problem = DEFAULT_CACHE.problem(Structure.of(scenario_))
-            solution = solve_problem(problem, scenario_, None, iterate=previous)
+            solution = solve_scenario(scenario_, neighbour=previous, continuation=False)
             nlp = solution.build_seconds + solution.solve_seconds
         if solution is None or not solution.solved:
             solution = solve_scenario(scenario_, continuation=False)

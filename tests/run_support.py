@@ -73,7 +73,7 @@ def sweep_file(folder: Path, name: str = "sweep", sweep: dict | None = None) -> 
 
 def real_solve(scenario: Scenario) -> Any:
     """The package's solver."""
-    from cartpend_ocp.solve.single import solve_scenario
+    from cartpend_ocp.solve.api import solve_scenario
 
     return solve_scenario(scenario)
 

@@ -22,7 +22,7 @@ from pictures_support import ROOT, assert_real_image
 from cartpend_ocp.check.verify import DEFAULT_TOLERANCES as TOL
 from cartpend_ocp.cli.main import main
 from cartpend_ocp.runs.report import violations, write_report
-from cartpend_ocp.runs.rundir import safe_name
+from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.schema import load_scenario
 
 SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))

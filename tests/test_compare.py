@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 from run_support import CONTRACT_KEYS
 
-from cartpend_ocp.check.figures import compare, objective_of, summarise
+from cartpend_ocp.check.figures import compare, objective_of
 from cartpend_ocp.scenario.schema import load_scenario
 from cartpend_ocp.seed.analytic import analytic_trajectory
-from cartpend_ocp.solve.single import solve_scenario
+from cartpend_ocp.solve.api import solve_scenario
+from cartpend_ocp.solve.summary import summarise
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

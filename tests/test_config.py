@@ -13,7 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from run_support import SMALL, course, small, write_yaml
 
-from cartpend_ocp.scenario.schema import Scenario, ScenarioError, load_scenario, parse_scenario
+from cartpend_ocp.scenario.errors import ScenarioError
+from cartpend_ocp.scenario.schema import Scenario, load_scenario, parse_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 COURSE = course()

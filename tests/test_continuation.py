@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.api import solve_scenario
 from cartpend_ocp.solve.continuation import scaled_obstacles
-from cartpend_ocp.solve.single import solve_scenario
 
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 CASES = ("obstacle_at_start", "narrow_window", "tight_force")
@@ -43,20 +43,25 @@ def test_a_neighbours_iterate_is_tried_first_and_given_up_for_the_own_warm_start
     from run_support import small
 
     from cartpend_ocp.scenario.schema import parse_scenario
+    from cartpend_ocp.solve.context import SolveContext
     from cartpend_ocp.solve.continuation import solve_with_continuation
-    from cartpend_ocp.solve.single import Iterate
+    from cartpend_ocp.solve.result import Iterate
 
     first = parse_scenario(small(name="first"))
     second = parse_scenario(small(name="second", model={**small()["model"], "pendulum_mass": 0.21}))
-    own = solve_with_continuation(second)
-    source = solve_with_continuation(first)
-    chained = solve_with_continuation(second, neighbour=source.iterate)
+    own = solve_with_continuation(second, None, SolveContext.start(second))
+    source = solve_with_continuation(first, None, SolveContext.start(first))
+    chained = solve_with_continuation(
+        second, None, SolveContext.start(second), neighbour=source.iterate
+    )
     assert chained.solved and chained.warm_start == "neighbour"
     assert [a.name for a in chained.attempts] == ["neighbour"]
     assert chained.iterations < own.iterations
     assert chained.objective == pytest.approx(own.objective, rel=1e-6)
     other = Iterate(source.iterate.x[:-1], source.iterate.lam_x[:-1], source.iterate.lam_g)
-    fallen = solve_with_continuation(second, neighbour=other)  # not of this structure
+    fallen = solve_with_continuation(
+        second, None, SolveContext.start(second), neighbour=other
+    )  # not of this structure
     assert fallen.solved and fallen.warm_start == "linear"
     assert [(a.name, a.status) for a in fallen.attempts] == [
         ("neighbour", "failed"),

@@ -11,8 +11,8 @@ import pytest
 from cartpend_ocp.check.diagnose import diagnose
 from cartpend_ocp.physics.obstacles import rod_distance
 from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.api import check_feasibility
 from cartpend_ocp.solve.guess import linear_guess
-from cartpend_ocp.solve.single import check_feasibility
 
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 

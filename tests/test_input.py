@@ -25,8 +25,9 @@ from run_support import course, small, write_yaml
 
 from cartpend_ocp.cli.main import main
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import ScenarioError, load_scenario, parse_scenario
-from cartpend_ocp.solve.single import solve_scenario
+from cartpend_ocp.scenario.errors import ScenarioError
+from cartpend_ocp.scenario.schema import load_scenario, parse_scenario
+from cartpend_ocp.solve.api import solve_scenario
 
 STATUSES = {"solved", "infeasible", "max_iter", "failed"}
 QUICK = {"max_iter": 60, "time_budget": 2.0, "ipopt": {"max_wall_time": 0.5}}

@@ -6,6 +6,8 @@ import pytest
 
 import cartpend_ocp.solve.ladder as ladder
 from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.api import solve_scenario
+from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import (
     COARSE_TOL,
@@ -14,7 +16,7 @@ from cartpend_ocp.solve.ladder import (
     on_mesh,
     solve_on_ladder,
 )
-from cartpend_ocp.solve.single import converged, solve_scenario
+from cartpend_ocp.solve.single import converged
 from tests.conftest import CONFIGS
 
 
@@ -107,7 +109,8 @@ def test_the_ladder_reaches_the_direct_optimum(kelly):
 
 def test_a_coarse_mesh_that_fails_leaves_the_warm_start_to_the_fine(kelly):
     scenario = kelly.with_changes(ocp={"coarse_meshes": (20,)}, solver={"max_iter": 3})
-    climb = solve_on_ladder(scenario, make_guess(scenario), "linear")
+    context = SolveContext.start(scenario)
+    climb = solve_on_ladder(scenario, make_guess(scenario), "linear", context)
     (rung,) = climb.rungs
     assert not converged(rung.solution) and not climb.climbed
     assert [a.name for a in climb.attempts()] == ["linear on N=20", "linear"]

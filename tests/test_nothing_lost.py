@@ -71,14 +71,14 @@ def test_a_second_solve_is_refused_unless_overwrite(tmp_path: Path, capsys):
 # --- a full disk ----------------------------------------------------------------------------------
 def test_a_full_disk_in_solve_leaves_nothing_and_says_so(tmp_path: Path, capsys, monkeypatch):
     """The disk fills up after the solve: the run's files are half-written when it strikes."""
-    from cartpend_ocp.solve.single import solve_scenario
+    from cartpend_ocp.solve.api import solve_scenario
 
     def solve_then_fill_the_disk(scenario):
         solution = solve_scenario(scenario)
         monkeypatch.setattr(Path, "write_text", _no_space)
         return solution
 
-    monkeypatch.setattr("cartpend_ocp.solve.single.solve_scenario", solve_then_fill_the_disk)
+    monkeypatch.setattr("cartpend_ocp.solve.api.solve_scenario", solve_then_fill_the_disk)
     path = write_yaml(tmp_path / "s.yaml", small(ocp=TINY))
     out = tmp_path / "runs"
     assert main(["solve", str(path), "--out", str(out), "--no-plots"]) == 1

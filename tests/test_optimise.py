@@ -10,7 +10,7 @@ import yaml
 
 from cartpend_ocp.nlp.transcription import separating_lines
 from cartpend_ocp.scenario.schema import load_scenario, parse_scenario
-from cartpend_ocp.solve.single import solve_scenario
+from cartpend_ocp.solve.api import solve_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cartpend_ocp.check.figures import summarise
 from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.api import solve_scenario
 from cartpend_ocp.solve.refine import split
-from cartpend_ocp.solve.single import solve_scenario
+from cartpend_ocp.solve.summary import summarise
 
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 

@@ -14,9 +14,11 @@ import pytest
 
 from cartpend_ocp.nlp import solvers
 from cartpend_ocp.nlp.derivatives import derivative_functions
-from cartpend_ocp.nlp.solvers import SolverCache, compiler
+from cartpend_ocp.nlp.jit import compiler
+from cartpend_ocp.nlp.solvers import SolverCache
 from cartpend_ocp.nlp.transcription import CollocationProblem, Structure, scenario_parameters
 from cartpend_ocp.scenario.schema import load_scenario
+from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import initial_variables, make_guess
 from cartpend_ocp.solve.single import solve_problem
 
@@ -44,7 +46,8 @@ def _neighbour(scenario):
 def _solve(scenario, cache, **kwargs):
     problem = cache.problem(Structure.of(scenario))
     guess = make_guess(scenario, "linear")
-    return solve_problem(problem, scenario, guess, "linear", cache=cache, **kwargs)
+    context = SolveContext.start(scenario, cache=cache)
+    return solve_problem(problem, scenario, guess, "linear", context, **kwargs)
 
 
 FRICTION = {"cart_viscous": 0.3, "cart_coulomb": 0.2, "pendulum_coulomb": 0.01}
@@ -170,7 +173,7 @@ def test_a_process_leaves_no_ipopt_log_behind(tmp_path):
     """Each built solver writes Ipopt's output to a temporary file; the process removes them."""
     script = (
         "from cartpend_ocp.scenario.schema import load_scenario\n"
-        "from cartpend_ocp.solve.single import solve_scenario\n"
+        "from cartpend_ocp.solve.api import solve_scenario\n"
         f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"
         "s = s.with_changes(ocp={'intervals': 20})\n"
         "solution = solve_scenario(s, guess='linear', continuation=False)\n"
@@ -186,7 +189,7 @@ _BLAS_THREADS = (
     "from pathlib import Path\n"
     "import casadi as ca\n"
     "from cartpend_ocp.scenario.schema import load_scenario\n"
-    "from cartpend_ocp.solve.single import solve_scenario\n"
+    "from cartpend_ocp.solve.api import solve_scenario\n"
     "blas = ctypes.CDLL(str(Path(ca.__file__).parent / 'libcasadi-tp-openblas.so.0'))\n"
     "before = blas.openblas_get_num_threads()\n"
     f"s = load_scenario({str(CONFIGS / 'kelly_swingup.yaml')!r})\n"

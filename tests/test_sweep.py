@@ -10,8 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from run_support import SMALL, small, sweep_file, write_yaml
 
-from cartpend_ocp.runs.rundir import safe_name
-from cartpend_ocp.scenario.schema import ScenarioError
+from cartpend_ocp.scenario.errors import ScenarioError
+from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.sweep import collect_runs, load_runs
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

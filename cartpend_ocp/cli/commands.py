@@ -15,11 +15,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.check.figures import json_ready
 from cartpend_ocp.cli.terminal import BatchProgress, format_analytic, format_batch, format_run
-from cartpend_ocp.runs.rundir import commit, discard, produce_run, safe_name, stage_dir
-from cartpend_ocp.scenario.errors import in_file
-from cartpend_ocp.scenario.schema import Scenario, ScenarioError, load_scenario
+from cartpend_ocp.runs.rundir import commit, discard, produce_run, stage_dir
+from cartpend_ocp.scenario.errors import ScenarioError, in_file
+from cartpend_ocp.scenario.names import safe_name
+from cartpend_ocp.scenario.schema import Scenario, load_scenario
+from cartpend_ocp.solve.summary import json_ready
 
 SOLVED, NOT_VERIFIED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
 PROG = "cartpend-ocp"
@@ -43,7 +44,7 @@ def solve(args: argparse.Namespace) -> int:
     """
     scenario = read_scenario(args.file)
     if args.feasibility:
-        from cartpend_ocp.solve.single import feasibility_scenario
+        from cartpend_ocp.solve.api import feasibility_scenario
 
         scenario = feasibility_scenario(scenario)
     check_out(args.out)

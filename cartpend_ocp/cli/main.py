@@ -8,6 +8,7 @@ run directory records why); 2 bad input, one line per problem on stderr and noth
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import os
 import signal
 import sys
@@ -17,7 +18,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp import __version__
 from cartpend_ocp.cli import commands as commands_
 from cartpend_ocp.cli.commands import BAD_INPUT, INTERRUPTED, NOT_VERIFIED, PROG, BadInputError
 from cartpend_ocp.runs.batch import CHAIN_LENGTH, WARM_STARTS
@@ -55,6 +55,14 @@ BROKEN_PIPE = 128 + signal.SIGPIPE
 """Exit code when stdout's reader closed early, as a shell reports a process ended by SIGPIPE."""
 
 
+def _version() -> str:
+    """The installed package's version."""
+    try:
+        return importlib.metadata.version("cartpend-ocp")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree
+        return "unknown"
+
+
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
@@ -73,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
         + "\n\nexit codes: 0 solved, 1 not verified, 2 bad input, 130 interrupted",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
     for add in (_add_solve, _add_analytic, _add_batch, _add_plot, _add_animate, _add_portrait):
         add(commands)

@@ -1,20 +1,17 @@
-"""Built Ipopt solvers, cached per structure in each process, optionally compiled to C.
+"""Built Ipopt solvers, cached per structure, each with a deadline that does not rebuild it.
 
 Building is the expensive, structure-only step: the collocation NLP
 (:class:`~cartpend_ocp.nlp.transcription.CollocationProblem`), its assembled derivatives
-(:mod:`cartpend_ocp.nlp.derivatives`) and the ``nlpsol`` instance. Everything a run changes
-(model, obstacles, weights, limits, start and goal) is a parameter or a bound given at solve
-time, so one built solver serves every scenario of its :class:`Structure` and Ipopt options.
-:class:`SolverCache` keeps the solvers this process has built (:data:`DEFAULT_CACHE` for
-:func:`cartpend_ocp.solve.single.solve_problem`).
+(:mod:`cartpend_ocp.nlp.derivatives`, or their compiled library: :mod:`cartpend_ocp.nlp.jit`)
+and the ``nlpsol`` instance. Everything a run changes (model, obstacles, weights, limits,
+start and goal) is a parameter or a bound given at solve time, so one built solver serves
+every scenario of its :class:`Structure` and Ipopt options. A :class:`SolverCache` keeps the
+solvers built; the caller owns it and passes it down (:func:`shared_cache` is the one a
+process uses when nobody passes another).
 
-With ``jit`` the derivative functions (gradient, Jacobian, Hessian of the Lagrangian, where
-the evaluation time goes) are generated as C, compiled once by the system's C compiler
-into a shared library under :func:`cache_dir` named by the hash of the code, and loaded from
-there by every later build (also in other processes). An index by structure, CasADi version
-and the package's sources names each structure's library, so a later build neither derives
-nor generates anything: it loads the library. Without a compiler the NLP is evaluated by
-CasADi's virtual machine as usual.
+Wall time is limited without touching the options (which key the cache): every solver has a
+:class:`Deadline`, an Ipopt iteration callback that stops the solve once a time set just
+before the call has passed (Ipopt then returns ``User_Requested_Stop``).
 
 A warm start from a previous solution (primal and dual) needs Ipopt options of its own (bound
 pushes, a small initial barrier parameter: :data:`WARM_START_OPTIONS`), so it has its own
@@ -27,14 +24,11 @@ import atexit
 import contextlib
 import ctypes
 import functools
-import hashlib
 import json
 import os
-import shutil
-import subprocess
 import tempfile
 import time
-from collections import OrderedDict
+from collections import Counter, OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +36,7 @@ from typing import Any
 import casadi as ca
 
 from cartpend_ocp.nlp.derivatives import derivative_functions
+from cartpend_ocp.nlp.jit import compiled_functions, compiler
 from cartpend_ocp.nlp.transcription import CollocationProblem, Structure
 
 WARM_START_OPTIONS = {
@@ -73,8 +68,6 @@ BLAS_LIBRARIES = (
 """The OpenBLAS shipped with CasADi (MUMPS' dense kernels), by the name MUMPS links it under."""
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
 """Environment variables that set OpenBLAS' thread count: when one is set it is obeyed."""
-COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
-"""C compiler flags of the JIT libraries."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +80,7 @@ class BuiltSolver:
     solver : the ``nlpsol`` Function.
     log_path : Ipopt's output file (appended to by every solve).
     build_seconds : time spent building it [s].
+    deadline : the iteration callback that stops a solve at a set time.
     compiled : path of the JIT library, or ``""`` when the NLP is not compiled.
     """
 
@@ -94,19 +88,65 @@ class BuiltSolver:
     solver: ca.Function
     log_path: str
     build_seconds: float
+    deadline: Deadline
     compiled: str = ""
+
+    def __call__(self, until: float | None = None, **arguments: Any) -> dict[str, Any]:
+        """Solve with ``nlpsol`` arguments, stopping at ``time.perf_counter()`` ``until``."""
+        self.deadline.until = float("inf") if until is None else until
+        return self.solver(**arguments)
+
+
+class Deadline(ca.Callback):
+    """An Ipopt iteration callback that asks Ipopt to stop once :attr:`until` has passed.
+
+    Parameters
+    ----------
+    nx, ng, np_ : sizes of the NLP's variables, constraints and parameters.
+    """
+
+    def __init__(self, nx: int, ng: int, np_: int):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
+        self.until = float("inf")
+        """``time.perf_counter()`` value [s] after which the solve stops."""
+        self.construct("deadline", {})
+
+    def get_n_in(self) -> int:  # noqa: D102 - CasADi's callback protocol
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:  # noqa: D102
+        return 1
+
+    def get_name_in(self, i: int) -> str:  # noqa: D102
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:  # noqa: D102
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:  # noqa: D102
+        return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
+
+    def eval(self, arg: list) -> list:  # noqa: D102
+        return [1 if time.perf_counter() > self.until else 0]
 
 
 class SolverCache:
-    """The solvers built in this process, by structure, options, warm start and JIT.
+    """The solvers built, by structure, options, warm start and JIT.
 
     Parameters
     ----------
     size : most solvers kept; the least recently used goes first.
+
+    Attributes
+    ----------
+    builds : how many times each ``(structure, options, warm, jit)`` was built (a solver
+        dropped from the cache and built again counts twice).
     """
 
     def __init__(self, size: int = 16):
         self.size = size
+        self.builds: Counter[tuple] = Counter()
         self._problems: OrderedDict[Structure, CollocationProblem] = OrderedDict()
         self._solvers: OrderedDict[tuple, BuiltSolver] = OrderedDict()
 
@@ -127,10 +167,12 @@ class SolverCache:
         jit: bool = False,
     ) -> tuple[BuiltSolver, bool]:
         """The solver of ``problem`` with Ipopt options ``ipopt``; True if it was cached."""
-        key = (id(problem), _options_key(ipopt), warm, jit and compiler() is not None)
+        options = _options_key(ipopt)
+        key = (id(problem), options, warm, jit and compiler() is not None)
         cached = key in self._solvers and self._solvers[key].problem is problem
         if not cached:
             self._solvers[key] = build_solver(problem, ipopt, warm=warm, jit=key[-1])
+            self.builds[(problem.structure, options, warm, key[-1])] += 1
         self._solvers.move_to_end(key)
         for dropped in _trim(self._solvers, self.size):
             _remove(dropped.log_path)
@@ -144,10 +186,13 @@ class SolverCache:
         self._solvers.clear()
 
 
-DEFAULT_CACHE = SolverCache()
-"""The cache of this process (each batch worker has its own); cleared at exit, which removes
-its solvers' Ipopt log files."""
-atexit.register(DEFAULT_CACHE.clear)
+@functools.cache
+def shared_cache() -> SolverCache:
+    """The solver cache of this process, for callers that pass none; cleared at exit (which
+    removes its solvers' Ipopt log files)."""
+    cache = SolverCache()
+    atexit.register(cache.clear)
+    return cache
 
 
 def build_solver(
@@ -164,9 +209,18 @@ def build_solver(
         functions, library = compiled_functions(problem)
     else:
         functions = derivative_functions(problem)
-    settings = {"ipopt": options, "print_time": False, "error_on_fail": False, **functions}
-    solver = ca.nlpsol("ocp", "ipopt", problem.nlp, settings)
-    return BuiltSolver(problem, solver, log_path, time.perf_counter() - start, library)
+    nlp = problem.nlp
+    deadline = Deadline(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
+    settings = {
+        "ipopt": options,
+        "print_time": False,
+        "error_on_fail": False,
+        "iteration_callback": deadline,
+        **functions,
+    }
+    solver = ca.nlpsol("ocp", "ipopt", nlp, settings)
+    seconds = time.perf_counter() - start
+    return BuiltSolver(problem, solver, log_path, seconds, deadline, library)
 
 
 @functools.cache
@@ -191,100 +245,6 @@ def single_threaded_blas() -> bool:
                 return False
             return True
     return False
-
-
-# --- JIT ---------------------------------------------------------------------------------------
-def compiler() -> str | None:
-    """The C compiler (``$CC``, ``gcc``, ``cc``, ``clang``), or None when there is none."""
-    for name in (os.environ.get("CC"), "gcc", "cc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
-def cache_dir() -> Path:
-    """Where compiled NLP libraries are kept: ``$CARTPEND_OCP_CACHE`` or ``~/.cache/...``."""
-    root = os.environ.get("CARTPEND_OCP_CACHE") or Path.home() / ".cache" / "cartpend_ocp"
-    return Path(root) / "jit"
-
-
-def compiled_functions(problem: CollocationProblem) -> tuple[dict[str, ca.Function], str]:
-    """The problem's derivative functions loaded from their compiled library, and its path.
-
-    The library is the one the index names for the problem's structure (nothing derived or
-    generated), else built by :func:`compile_functions` and entered in the index.
-    """
-    index = cache_dir() / "index" / f"{_index_key(problem.structure)}.json"
-    entry = _read_index(index)
-    if entry is None:
-        functions = derivative_functions(problem)
-        library = compile_functions(list(functions.values()))
-        names = {key: function.name() for key, function in functions.items()}
-        entry = {"library": Path(library).name, "functions": names}
-        _write_atomically(index, json.dumps(entry))
-    library = str(cache_dir() / entry["library"])
-    loaded = {key: ca.external(name, library) for key, name in entry["functions"].items()}
-    return loaded, library
-
-
-def _index_key(structure: Structure) -> str:
-    """What a structure's compiled code depends on, hashed: the structure, CasADi's version,
-    the compiler flags and the package's own sources."""
-    text = json.dumps([repr(structure), ca.__version__, COMPILE_FLAGS, _sources_digest()])
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
-
-
-@functools.cache
-def _sources_digest() -> str:
-    """Hash of the package's Python sources (any change to them is a new index entry)."""
-    digest = hashlib.sha256()
-    package = Path(__file__).parents[1]
-    for path in sorted(package.rglob("*.py")):
-        digest.update(str(path.relative_to(package)).encode() + path.read_bytes())
-    return digest.hexdigest()
-
-
-def _read_index(index: Path) -> dict[str, Any] | None:
-    """The index entry, or None when there is none, it is unreadable or its library is gone."""
-    try:
-        entry = json.loads(index.read_text())
-        present = (cache_dir() / entry["library"]).is_file()
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return entry if present and isinstance(entry.get("functions"), dict) else None
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, partial = tempfile.mkstemp(dir=path.parent, suffix=".partial")
-    with os.fdopen(handle, "w") as f:
-        f.write(text)
-    os.replace(partial, path)
-
-
-def compile_functions(functions: list[ca.Function]) -> str:
-    """Generate C for ``functions``, compile it (once per distinct code) and return the library."""
-    generator = ca.CodeGenerator("nlp.c", {"with_header": False})
-    for function in functions:
-        generator.add(function)
-    code = generator.dump()
-    digest = hashlib.sha256(code.encode()).hexdigest()[:20]
-    folder = cache_dir()
-    library = folder / f"nlp_{digest}.so"
-    if not library.is_file():
-        folder.mkdir(parents=True, exist_ok=True)
-        _compile(code, library)
-    return str(library)
-
-
-def _compile(code: str, library: Path) -> None:
-    """Compile ``code`` into ``library`` atomically (a partial file is never visible)."""
-    with tempfile.TemporaryDirectory(dir=library.parent) as work:
-        source, partial = Path(work) / "nlp.c", Path(work) / library.name
-        source.write_text(code)
-        command = [compiler(), *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"]
-        subprocess.run(command, check=True, capture_output=True)
-        partial.replace(library)
 
 
 # --- helpers -----------------------------------------------------------------------------------

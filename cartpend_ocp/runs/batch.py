@@ -61,11 +61,11 @@ from cartpend_ocp.runs.rundir import (
     pack,
     read_config,
     read_summary,
-    safe_name,
     stage_dir,
     unpack,
     write_failure,
 )
+from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.sweep import Run
 
 CSV_FIGURES = (

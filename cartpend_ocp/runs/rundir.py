@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.check.figures import json_ready
+from cartpend_ocp.solve.summary import json_ready
 from cartpend_ocp.scenario.schema import Scenario
 
 SolveFn = Callable[[Scenario], Any]
@@ -44,25 +44,8 @@ DONE_MARK = ".done"
 """Written last by :func:`produce_run`; its absence means the producer died."""
 
 _TEMP = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)-[0-9a-f]+$")
-_UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]+")
 
 
-# --- names and places ----------------------------------------------------------------------------
-def safe_name(text: str, limit: int = 160) -> str:
-    """A filesystem-safe, deterministic directory name for ``text``.
-
-    Characters outside ``A-Z a-z 0-9 . _ = + , -`` become ``_``; a leading dot is escaped; a
-    name longer than ``limit`` is cut and suffixed with a short hash of the whole.
-    """
-    name = _UNSAFE.sub("_", text.strip()) or "run"
-    if name.startswith("."):
-        name = "_" + name
-    if len(name) > limit:
-        import hashlib
-
-        digest = hashlib.sha1(text.encode()).hexdigest()[:8]
-        name = f"{name[: limit - 9]}-{digest}"
-    return name
 
 
 def stage_dir(out: Path, name: str) -> Path:
@@ -267,7 +250,7 @@ def _analytic(scenario: Scenario) -> Any:
 
 
 def _default_solver() -> SolveFn:
-    from cartpend_ocp.solve.single import solve_scenario
+    from cartpend_ocp.solve.api import solve_scenario
 
     return solve_scenario
 
@@ -283,7 +266,7 @@ def _summarise(log: list[str], scenario: Scenario, solution: Any, analytic: Any)
     if solution is None:
         return failure_summary(scenario, scenario.name, _last_error(log) or "the solve raised")
     try:
-        from cartpend_ocp.check.figures import summarise
+        from cartpend_ocp.solve.summary import summarise
 
         return dict(summarise(scenario, solution, analytic))
     except Exception as err:  # keep the solve's result even if the comparison breaks

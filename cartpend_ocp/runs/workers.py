@@ -15,7 +15,8 @@ run, and the supervisor starts a fresh worker for the runs after it.
 The supervisor sends each run as a length-prefixed pickle on the worker's stdin and waits for a
 ``done`` line on its stdout; the worker redirects its own file descriptors 0-2 away from both.
 
-A task of a neighbour chain (:attr:`Task.chain`) is solved by :func:`solve_in_chain`: from the
+A task of a neighbour chain (:attr:`Task.chain`) is solved by
+:func:`~cartpend_ocp.solve.chains.solve_in_chain`: from the
 primal-dual point of the last run of the same chain this worker solved and verified, if any,
 falling back to the scenario's own warm start and continuation. The point stays in the worker
 process (a fresh worker, after a crash, starts its chain's next run from the scenario's own
@@ -43,7 +44,15 @@ from pathlib import Path
 from typing import IO, Any
 
 from cartpend_ocp.scenario.schema import Scenario, parse_scenario
-from cartpend_ocp.runs.rundir import DONE_MARK, LOG, SolveFn, read_summary, write_failure
+from cartpend_ocp.runs.rundir import (
+    DONE_MARK,
+    LOG,
+    SolveFn,
+    produce_run,
+    read_summary,
+    write_failure,
+)
+from cartpend_ocp.solve.chains import ChainMemory, solve_in_chain
 
 OUTPUT_FILE = ".worker-output.txt"
 PID_FILE = ".worker.pid"
@@ -371,9 +380,10 @@ def worker_main() -> None:
     quiet = os.open(os.devnull, os.O_RDWR)
     for fd in (0, 1, 2):
         os.dup2(quiet, fd)
+    memory = ChainMemory()  # the neighbour chain this process is on
     try:
         while (payload := _next_task(tasks)) is not None:
-            _produce(payload, quiet)
+            _produce(payload, quiet, memory)
             os.write(replies, _DONE)
     finally:
         _clear_solvers()
@@ -388,7 +398,7 @@ def _next_task(tasks: IO[bytes]) -> dict[str, Any] | None:
     return pickle.loads(tasks.read(size))
 
 
-def _produce(payload: dict[str, Any], quiet: int) -> None:
+def _produce(payload: dict[str, Any], quiet: int, memory: ChainMemory) -> None:
     """Produce one run with stdout and stderr in its output file; exit if it raises."""
     stage = Path(payload["stage"])
     output = os.open(stage / OUTPUT_FILE, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
@@ -396,12 +406,12 @@ def _produce(payload: dict[str, Any], quiet: int) -> None:
     try:
         sys.path[:0] = [p for p in payload["sys_path"] if p not in sys.path]
         task: Task = pickle.loads(payload["task"])
-        from cartpend_ocp.runs.rundir import produce_run
-
         scenario = parse_scenario(task.scenario)
         solve_fn = task.solve_fn
         if task.chain is not None:
-            solve_fn = functools.partial(solve_in_chain, chain=task.chain, notes=task.extra)
+            solve_fn = functools.partial(
+                solve_in_chain, chain=task.chain, memory=memory, notes=task.extra
+            )
         produce_run(scenario, stage, solve_fn=solve_fn, plots=task.plots, extra=task.extra)
     except BaseException as err:  # the run is unfinished and this process suspect: end it
         traceback.print_exc()
@@ -410,41 +420,6 @@ def _produce(payload: dict[str, Any], quiet: int) -> None:
         os._exit(code if isinstance(code, int) else 1)
     _redirect(quiet)
     os.close(output)
-
-
-_NEIGHBOUR: dict[str, tuple[Any, Any, str]] = {}
-"""In a worker process: its current chain -> (structure, iterate, run name) of the chain's
-last run solved and verified on that structure's own mesh."""
-
-
-def solve_in_chain(scenario: Scenario, chain: str, notes: dict[str, Any] | None = None) -> Any:
-    """Solve a run of neighbour chain ``chain``: from the primal-dual point of the last run of
-    the chain solved in this process, if any (the run's ``warm_start`` is then ``neighbour``),
-    else, or when that start is not verified, by the normal continuation.
-
-    ``notes["chain"]["neighbour"]``, if there, is set to the name of the run whose point was
-    offered (None without one): the run block of ``summary.json`` (``produce_run``'s
-    ``extra``, written after the solve).
-    """
-    import numpy as np
-
-    from cartpend_ocp.solve.continuation import solve_with_continuation
-    from cartpend_ocp.nlp.transcription import Structure
-
-    structure = Structure.of(scenario)
-    for other in [c for c in _NEIGHBOUR if c != chain]:  # a new chain starts from nothing
-        del _NEIGHBOUR[other]
-    held = _NEIGHBOUR.get(chain)
-    usable = held is not None and held[0] == structure
-    if notes is not None and isinstance(notes.get("chain"), dict):
-        notes["chain"]["neighbour"] = held[2] if usable else None
-    solution = solve_with_continuation(scenario, neighbour=held[1] if usable else None)
-    own_mesh = len(solution.fractions) == structure.intervals and np.allclose(
-        solution.fractions, structure.mesh_fractions, rtol=0, atol=1e-15
-    )  # not a refined mesh, a structure of its own
-    if solution.solved and solution.iterate is not None and own_mesh:
-        _NEIGHBOUR[chain] = (structure, solution.iterate, scenario.name)
-    return solution
 
 
 def _redirect(fd: int) -> None:
@@ -460,7 +435,7 @@ def _clear_solvers() -> None:
     """Forget the built solvers (removes their Ipopt log files) before exiting."""
     solvers = sys.modules.get("cartpend_ocp.nlp.solvers")
     if solvers is not None:
-        solvers.DEFAULT_CACHE.clear()
+        solvers.shared_cache().clear()
 
 
 def _exit_with_parent(parent: int, interval: float = 0.5) -> None:

@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.runs.rundir import safe_name
-from cartpend_ocp.scenario.errors import in_file, key_path, read_yaml_mapping, show
-from cartpend_ocp.scenario.schema import Scenario, ScenarioError, parse_scenario, prepare_file_data
+from cartpend_ocp.scenario.errors import ScenarioError, in_file, key_path, read_yaml_mapping, show
+from cartpend_ocp.scenario.names import safe_name
+from cartpend_ocp.scenario.schema import Scenario, parse_scenario, prepare_file_data
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 _KEY = re.compile(r"^[A-Za-z_]\w*(?:\.\w+|\[\d+\])*$")

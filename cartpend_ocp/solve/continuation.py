@@ -13,10 +13,11 @@ attempt ends verified:
 4. mesh continuation: a coarse mesh (``N / 4`` intervals) solved from each warm start in
    turn, its collocation polynomial interpolated onto the fine mesh as the guess.
 
-Every attempt is capped by Ipopt's ``max_wall_time`` (at most what is left of the budget).
+Every attempt is capped by its share of the budget (``max_wall_time``, at most what is left;
+:class:`~cartpend_ocp.solve.context.Budget`).
 An attempt that converges but fails the dense check between the nodes is refined
 (:mod:`cartpend_ocp.solve.refine`) before the next attempt is tried. Each attempt is recorded
-(:class:`~cartpend_ocp.solve.single.Attempt`); without a verified solution the result is the
+(:class:`~cartpend_ocp.solve.result.Attempt`); without a verified solution the result is the
 attempt closest to feasible, with its diagnosis (:mod:`cartpend_ocp.check.diagnose`), and the
 status ``infeasible`` when any attempt at the real obstacles ended with Ipopt declaring
 the problem infeasible.
@@ -29,23 +30,16 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 
 from cartpend_ocp.check.diagnose import diagnose, violations
-from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances
-from cartpend_ocp.nlp.solvers import DEFAULT_CACHE
+from cartpend_ocp.check.verify import Tolerances
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import GUESS_NAMES, make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.solve.refine import refine
-from cartpend_ocp.solve.single import (
-    DEFAULT_WALL_TIME,
-    Attempt,
-    Iterate,
-    Solution,
-    converged,
-    solve_from_neighbour,
-    solve_problem,
-)
+from cartpend_ocp.solve.result import Attempt, Iterate, Solution
+from cartpend_ocp.solve.single import converged, solve_from_neighbour, solve_problem
 
 HOMOTOPY_STEP = 0.25
 """First step of the obstacle scale in the homotopy."""
@@ -63,40 +57,11 @@ away to need more is better left to the scenario's own warm start)."""
 
 
 @dataclass
-class Clock:
-    """The time budget of one solve: wall time left, and each attempt's cap [s]."""
-
-    budget: float
-    attempt_cap: float
-    start: float
-
-    @classmethod
-    def of(cls, scenario: Scenario) -> Clock:
-        """The budget ``solver.time_budget``, attempts capped by Ipopt's ``max_wall_time``."""
-        cap = float(scenario.solver.ipopt.get("max_wall_time", DEFAULT_WALL_TIME))
-        return cls(scenario.solver.time_budget, cap, time.perf_counter())
-
-    @property
-    def left(self) -> float:
-        """Seconds left of the budget."""
-        return self.budget - (time.perf_counter() - self.start)
-
-    def capped(self, scenario: Scenario) -> Scenario | None:
-        """``scenario`` with ``max_wall_time`` set to the cap, or None when time is up."""
-        cap = min(self.attempt_cap, self.left)
-        if cap < 0.5:
-            return None
-        ipopt = {**scenario.solver.ipopt, "max_wall_time": round(cap, 1)}
-        return scenario.with_changes(solver={"ipopt": ipopt})
-
-
-@dataclass
-class Run:
-    """What one continuation has done so far: the attempts and their solutions."""
+class Search:
+    """What one continuation has done so far: its attempts and their solutions."""
 
     scenario: Scenario
-    tolerances: Tolerances
-    clock: Clock
+    context: SolveContext
     attempts: list[Attempt]
     candidates: list[Solution]
 
@@ -106,11 +71,16 @@ class Run:
         if real and solution.trajectory is not None:
             self.candidates.append(solution)
 
+    @property
+    def out_of_time(self) -> bool:
+        """True when no further attempt may start."""
+        return self.context.budget.exhausted
+
 
 def solve_with_continuation(
     scenario: Scenario,
-    guess: Trajectory | str | None = None,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    guess: Trajectory | str | None,
+    context: SolveContext,
     *,
     neighbour: Iterate | None = None,
 ) -> Solution:
@@ -121,21 +91,21 @@ def solve_with_continuation(
     Its ``warm_start`` is ``neighbour`` when the attempt from ``neighbour`` was the one
     verified.
     """
-    run = Run(scenario, tolerances, Clock.of(scenario), [], [])
+    search = Search(scenario, context, [], [])
     unreadable = _unreadable_file(scenario, guess)
     if unreadable is not None:
         return unreadable
     if neighbour is not None:
-        solution = _from_neighbour(run, neighbour)
-        if solution is not None and solution.solved:
-            return replace(solution, attempts=tuple(run.attempts))
-    for attempt in _attempts(run, guess):
+        solution = _from_neighbour(search, neighbour)
+        if solution.solved:
+            return replace(solution, attempts=tuple(search.attempts))
+    for attempt in _attempts(search, guess):
+        if search.out_of_time:
+            break
         solution = attempt()
         if solution is not None and solution.solved:
-            return replace(solution, attempts=tuple(run.attempts))
-        if run.clock.left < 0.5:
-            break
-    return _failure(run)
+            return replace(solution, attempts=tuple(search.attempts))
+    return _failure(search)
 
 
 def _unreadable_file(scenario: Scenario, guess: Trajectory | str | None) -> Solution | None:
@@ -151,26 +121,24 @@ def _unreadable_file(scenario: Scenario, guess: Trajectory | str | None) -> Solu
     return None
 
 
-def _attempts(run: Run, guess: Trajectory | str | None) -> Iterator[Callable[[], Solution]]:
+def _attempts(search: Search, guess: Trajectory | str | None) -> Iterator[Callable[[], Solution]]:
     """The attempts in order, each a call returning its solution (or None if skipped)."""
-    first = run.scenario.ocp.warm_start if guess is None else guess
-    yield lambda: _warm(run, first)
+    first = search.scenario.ocp.warm_start if guess is None else guess
+    yield lambda: _warm(search, first)
     for name in GUESS_NAMES:
         if name != first:
-            yield lambda name=name: _warm(run, name)
-    yield lambda: _homotopy(run)
-    yield lambda: _coarse_to_fine(run)
+            yield lambda name=name: _warm(search, name)
+    yield lambda: _homotopy(search)
+    yield lambda: _coarse_to_fine(search)
 
 
-def _from_neighbour(run: Run, neighbour: Iterate) -> Solution | None:
+def _from_neighbour(search: Search, neighbour: Iterate) -> Solution:
     """One solve from a neighbouring run's primal-dual point (no refinement: a neighbour
     start that is not verified at once gives way to the scenario's own warm start)."""
-    capped = run.clock.capped(_fewer_iterations(run.scenario, NEIGHBOUR_MAX_ITER))
-    if capped is None:
-        return None
     began = time.perf_counter()
-    solution = solve_from_neighbour(capped, neighbour, run.tolerances)
-    run.record("neighbour", solution, time.perf_counter() - began)
+    scenario = _fewer_iterations(search.scenario, NEIGHBOUR_MAX_ITER)
+    solution = solve_from_neighbour(scenario, neighbour, search.context)
+    search.record("neighbour", solution, time.perf_counter() - began)
     return solution
 
 
@@ -184,60 +152,55 @@ def _label(guess: Trajectory | str) -> str:
     return guess.label or "trajectory" if isinstance(guess, Trajectory) else str(guess)
 
 
-def _warm(run: Run, guess: Trajectory | str) -> Solution | None:
+def _warm(search: Search, guess: Trajectory | str) -> Solution | None:
     """A solve from a warm start (by way of the coarse meshes of :mod:`cartpend_ocp.solve.ladder`),
     refined when only the dense check fails."""
     name = _label(guess)
     try:
-        start = make_guess(run.scenario, guess)
+        start = make_guess(search.scenario, guess)
     except Exception as err:  # a guess that cannot be made is a failed attempt
         failed = Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
-        run.record(name, failed, 0.0, real=False)
+        search.record(name, failed, 0.0, real=False)
         return None
-    return _solve(run, name, run.scenario, start, coarse_meshes(run.scenario, guess))
+    return _solve(search, name, search.scenario, start, coarse_meshes(search.scenario, guess))
 
 
 def _solve(
-    run: Run, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...] = ()
+    search: Search, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...] = ()
 ) -> Solution | None:
     """Solve the real scenario from ``start`` by way of ``meshes`` (:mod:`cartpend_ocp.solve.ladder`);
     refine on a dense failure."""
-    climb = solve_on_ladder(
-        scenario, start, name, run.tolerances, meshes=meshes, capped=run.clock.capped
-    )
-    run.attempts.extend(climb.attempts())
+    climb = solve_on_ladder(scenario, start, name, search.context, meshes=meshes)
+    search.attempts.extend(climb.attempts())
     solution = climb.solution
     if solution is None:
         return None
     if solution.trajectory is not None:
-        run.candidates.append(solution)
+        search.candidates.append(solution)
     if converged(solution) and not solution.solved:
-        return _refined(run, name, solution)
+        return _refined(search, name, solution)
     return solution
 
 
-def _refined(run: Run, name: str, solution: Solution) -> Solution | None:
+def _refined(search: Search, name: str, solution: Solution) -> Solution | None:
     """Mesh refinement of a converged solution that fails between the nodes."""
-    capped = run.clock.capped(run.scenario)
-    if capped is None:
+    if search.out_of_time:
         return None
     began = time.perf_counter()
-    refined = refine(capped, solution, run.tolerances, deadline=began + run.clock.left)
-    run.record(f"{name} + refinement", refined, time.perf_counter() - began)
+    refined = refine(search.scenario, solution, search.context)
+    search.record(f"{name} + refinement", refined, time.perf_counter() - began)
     return refined
 
 
-def _homotopy(run: Run) -> Solution | None:
+def _homotopy(search: Search) -> Solution | None:
     """Grow the obstacles and the clearance from nearly nothing, each step from the last."""
     began, steps, iterations = time.perf_counter(), 0, 0
-    scale, step, start = 0.0, HOMOTOPY_STEP, make_guess(run.scenario, "linear")
+    scale, step, start = 0.0, HOMOTOPY_STEP, make_guess(search.scenario, "linear")
     current, last = HOMOTOPY_START, None
-    problem = DEFAULT_CACHE.problem(Structure.of(run.scenario))
-    while step >= HOMOTOPY_MIN_STEP:
-        capped = run.clock.capped(scaled_obstacles(run.scenario, current))
-        if capped is None:
-            break
-        solution = solve_problem(problem, capped, start, "homotopy", run.tolerances)
+    problem = search.context.cache.problem(Structure.of(search.scenario))
+    while step >= HOMOTOPY_MIN_STEP and not search.out_of_time:
+        scaled = scaled_obstacles(search.scenario, current)
+        solution = solve_problem(problem, scaled, start, "homotopy", search.context)
         steps, iterations = steps + 1, iterations + solution.iterations
         if converged(solution):
             scale, start, last = current, solution.trajectory, solution
@@ -247,46 +210,47 @@ def _homotopy(run: Run) -> Solution | None:
         else:
             step /= 2
             current = scale + step
-    return _homotopy_result(run, last, scale, steps, iterations, time.perf_counter() - began)
+    return _homotopy_result(search, last, scale, steps, iterations, time.perf_counter() - began)
 
 
-def _homotopy_result(run, last, scale, steps, iterations, seconds) -> Solution | None:
+def _homotopy_result(search, last, scale, steps, iterations, seconds) -> Solution | None:
     name = f"homotopy ({steps} steps, obstacles to {scale:.0%})"
     if last is None:
         failed = Solution("failed", "homotopy: no step converged", warm_start="homotopy")
-        run.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
+        search.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
         return failed
     if scale < 1.0:
-        run.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
+        search.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
         return None
     solution = replace(last, iterations=iterations, warm_start="homotopy")
-    run.record(name, solution, seconds)
+    search.record(name, solution, seconds)
     if not solution.solved:
-        return _refined(run, "homotopy", solution)
+        return _refined(search, "homotopy", solution)
     return solution
 
 
-def _coarse_to_fine(run: Run) -> Solution | None:
+def _coarse_to_fine(search: Search) -> Solution | None:
     """Solve on a coarse mesh from each warm start; the first that converges seeds the fine."""
-    ocp = run.scenario.ocp
+    ocp = search.scenario.ocp
     intervals = max(COARSE_MIN, ocp.intervals // COARSE_FACTOR)
     if intervals >= ocp.intervals:
         return None
-    coarse = run.scenario.with_changes(ocp={"intervals": intervals})
-    problem = DEFAULT_CACHE.problem(Structure.of(coarse))
+    coarse = search.scenario.with_changes(ocp={"intervals": intervals})
+    problem = search.context.cache.problem(Structure.of(coarse))
     for name in GUESS_NAMES:
-        capped = run.clock.capped(coarse)
-        if capped is None:
+        if search.out_of_time:
             return None
         began = time.perf_counter()
         try:
-            solution = solve_problem(problem, capped, make_guess(coarse, name), name)
+            solution = solve_problem(
+                problem, coarse, make_guess(coarse, name), name, search.context
+            )
         except ValueError:
             continue
         label = f"coarse N={intervals} from {name}"
-        run.record(label, solution, time.perf_counter() - began, real=False)
+        search.record(label, solution, time.perf_counter() - began, real=False)
         if converged(solution):
-            return _solve(run, f"fine from {label}", run.scenario, solution.trajectory)
+            return _solve(search, f"fine from {label}", search.scenario, solution.trajectory)
     return None
 
 
@@ -312,16 +276,17 @@ def _scaled_span(span: tuple[float, float], scale: float) -> tuple[float, float]
     return (centre - scale * half, centre + scale * half)
 
 
-def _failure(run: Run) -> Solution:
+def _failure(search: Search) -> Solution:
     """The attempt closest to feasible, with its diagnosis; ``infeasible`` if Ipopt said so."""
-    attempts = tuple(run.attempts)
-    if not run.candidates:
+    attempts = tuple(search.attempts)
+    if not search.candidates:
         message = "no attempt produced a trajectory: " + "; ".join(a.message for a in attempts)
         return Solution("failed", message, attempts=attempts)
-    best = min(run.candidates, key=lambda s: _worst(run.scenario, s, run.tolerances))
-    said_infeasible = any(c.status == "infeasible" for c in run.candidates)
+    tolerances = search.context.tolerances
+    best = min(search.candidates, key=lambda s: _worst(search.scenario, s, tolerances))
+    said_infeasible = any(c.status == "infeasible" for c in search.candidates)
     status = "infeasible" if said_infeasible else best.status
-    diagnosis = diagnose(run.scenario, best.trajectory, run.tolerances)
+    diagnosis = diagnose(search.scenario, best.trajectory, tolerances)
     message = (
         f"no verified solution after {len(attempts)} attempts "
         f"({', '.join(a.name + ': ' + a.status for a in attempts)}); closest: "

@@ -6,18 +6,8 @@ polynomial of the last (interpolated onto its nodes and collocation points, the 
 lines re-fitted to it), and the scenario's own mesh last. A coarse solution already has the
 shape of the optimum (the number of swings, where the obstacles are passed), so the finer
 solves start near their optimum and start Ipopt's barrier parameter low
-(:data:`FINER_MU_INIT`); the coarse ones stop at :data:`COARSE_TOL`.
-
-Measured on the default obstacle course (one process, the same machine; iterations per mesh
-in brackets): N = 100 took 1.3 s to build and solve directly (76 iterations) and 0.9 s from
-N = 50 (56 + 26); N = 200 7.7 s (180) against 4.0 s (56 + 23 + 86); N = 400 28 s (321)
-against 7.5 s (56 + 23 + 79 + 38). In two full benchmark runs N = 400 took 35 and 39 s
-against 12.8 and 9.0 s: how many iterations the finer meshes take varies with rounding, since
-they may move to a better optimum. Over nine variants of the course at N = 100 (masses,
-force limits, box positions) the ladder was faster in seven, and its optima were within 2 %
-of the direct ones, better in four. Coarser first meshes (25 intervals) were faster still
-but too coarse for the course's pumping swing: five of nine variants ended in optima nearly
-twice as costly. Hence :data:`COARSEST`.
+(:data:`FINER_MU_INIT`); the coarse ones stop at :data:`COARSE_TOL`. How much this saves,
+and why the coarsest mesh is :data:`COARSEST`, is measured in ``benchmarks/README.md``.
 
 A coarse solve that does not converge ends the climb: the fine mesh is then solved from the
 warm start itself, as without a ladder (the coarse solves' time is still counted).
@@ -27,16 +17,15 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances
-from cartpend_ocp.nlp.solvers import DEFAULT_CACHE, SolverCache
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import GUESS_NAMES
-from cartpend_ocp.solve.single import Attempt, Solution, converged, solve_problem
+from cartpend_ocp.solve.result import Attempt, Solution
+from cartpend_ocp.solve.single import converged, solve_problem
 
 COARSEST = 50
 """Fewest intervals of an automatic coarse mesh (``ocp.coarse_meshes: auto``)."""
@@ -45,12 +34,7 @@ COARSE_TOL = 1e-4
 only starts, the last digits would be recomputed on the finer mesh anyway."""
 FINER_MU_INIT = 1e-3
 """Ipopt's initial barrier parameter on every mesh started from a coarser solution (unless
-``solver.ipopt`` sets ``mu_init``). Measured on the course from N = 50 to 100: 40 iterations
-with Ipopt's default 0.1, 34 with 1e-2, 25 with 1e-3, 24 with 1e-4; from N = 25 smaller values
-cost more (52, 86, 69, 144): 1e-3 is the middle."""
-
-Capper = Callable[[Scenario], Scenario | None]
-"""Caps a solve's scenario to the time left (None: no time left)."""
+``solver.ipopt`` sets ``mu_init``; measured in ``benchmarks/README.md``)."""
 
 
 @dataclass(frozen=True)
@@ -140,25 +124,22 @@ def solve_on_ladder(
     scenario: Scenario,
     start: Trajectory,
     name: str,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    context: SolveContext,
     *,
     meshes: tuple[int, ...] | None = None,
-    capped: Capper = lambda s: s,
-    cache: SolverCache = DEFAULT_CACHE,
 ) -> Climb:
     """Solve ``scenario`` from ``start`` (a warm start called ``name``) by way of ``meshes``
-    (default: its :func:`coarse_meshes`); ``capped`` caps each solve to the time left."""
+    (default: its :func:`coarse_meshes`), each solve within the context's budget."""
     meshes = coarse_meshes(scenario) if meshes is None else meshes
-    rungs = _climb(scenario, meshes, start, name, tolerances, capped, cache)
+    rungs = _climb(scenario, meshes, start, name, context)
     climb = Climb(None, rungs, name)
-    intervals = scenario.ocp.intervals
-    fine = capped(on_mesh(scenario, intervals, coarse=False, from_coarser=climb.climbed))
-    if fine is None:
+    if context.budget.exhausted:
         return climb
+    fine = on_mesh(scenario, scenario.ocp.intervals, coarse=False, from_coarser=climb.climbed)
     began = time.perf_counter()
-    problem = cache.problem(Structure.of(fine))
+    problem = context.cache.problem(Structure.of(fine))
     first = rungs[-1].solution.trajectory if climb.climbed else start
-    solution = solve_problem(problem, fine, first, name, tolerances, cache=cache)
+    solution = solve_problem(problem, fine, first, name, context)
     seconds = time.perf_counter() - began
     return replace(climb, solution=_summed(solution, rungs, name), fine_seconds=seconds)
 
@@ -168,16 +149,22 @@ def _rung_attempt(name: str, rung: Rung) -> Attempt:
     return replace(attempt, status="converged") if converged(rung.solution) else attempt
 
 
-def _climb(scenario, meshes, start, name, tolerances, capped, cache) -> tuple[Rung, ...]:
+def _climb(
+    scenario: Scenario,
+    meshes: tuple[int, ...],
+    start: Trajectory,
+    name: str,
+    context: SolveContext,
+) -> tuple[Rung, ...]:
     """The coarse solves, each from the last; stops after the first that does not converge."""
     rungs: list[Rung] = []
     for intervals in meshes:
-        coarse = capped(on_mesh(scenario, intervals, coarse=True, from_coarser=bool(rungs)))
-        if coarse is None:
+        if context.budget.exhausted:
             break
+        coarse = on_mesh(scenario, intervals, coarse=True, from_coarser=bool(rungs))
         began = time.perf_counter()
-        problem = cache.problem(Structure.of(coarse))
-        solution = solve_problem(problem, coarse, start, name, tolerances, cache=cache)
+        problem = context.cache.problem(Structure.of(coarse))
+        solution = solve_problem(problem, coarse, start, name, context)
         rungs.append(Rung(intervals, solution, time.perf_counter() - began))
         if not converged(solution):
             break

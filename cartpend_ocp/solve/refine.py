@@ -12,18 +12,18 @@ passes, nothing is left to split, or ``MAX_ROUNDS`` or the deadline is reached.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import numpy as np
 
 from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances, interval_defects
-from cartpend_ocp.nlp.solvers import DEFAULT_CACHE
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.obstacles import rod_distance
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
-from cartpend_ocp.solve.single import Solution, solve_problem
+from cartpend_ocp.solve.context import SolveContext
+from cartpend_ocp.solve.result import Solution
+from cartpend_ocp.solve.single import solve_problem
 
 MAX_ROUNDS = 4
 """Most refinement rounds."""
@@ -31,37 +31,33 @@ MAX_INTERVALS = 2000
 """The refined mesh never grows beyond this many intervals."""
 
 
-def refine(
-    scenario: Scenario,
-    solution: Solution,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
-    deadline: float | None = None,
-) -> Solution:
+def refine(scenario: Scenario, solution: Solution, context: SolveContext) -> Solution:
     """Split the intervals that fail the dense check and re-solve, until verified.
 
     Parameters
     ----------
     scenario : the scenario ``solution`` solves.
     solution : a converged solution (its trajectory and ``fractions``).
-    tolerances : what the verification accepts.
-    deadline : ``time.perf_counter()`` value [s] after which no new round starts.
+    context : the solver cache, the time budget (no round starts once it is used up) and
+        the tolerances.
 
     Returns
     -------
-    The last solution (``solved`` when the dense check passed), iterations summed over
-    the rounds; its ``fractions`` are the mesh it ended with.
+    Solution
+        The last solution (``solved`` when the dense check passed), iterations summed over
+        the rounds; its ``fractions`` are the mesh it ended with.
     """
     current, iterations = solution, 0
     for _ in range(MAX_ROUNDS):
-        if current.solved or (deadline is not None and time.perf_counter() > deadline):
+        if current.solved or context.budget.exhausted:
             break
-        marked = offending_intervals(scenario, current.trajectory, tolerances)
+        marked = offending_intervals(scenario, current.trajectory, context.tolerances)
         fractions = _fractions(current)
         if not marked.any() or fractions.size + marked.sum() > MAX_INTERVALS:
             break
         structure = refined_structure(scenario, split(fractions, marked))
-        problem = DEFAULT_CACHE.problem(structure)
-        current = solve_problem(problem, scenario, current.trajectory, "refined", tolerances)
+        problem = context.cache.problem(structure)
+        current = solve_problem(problem, scenario, current.trajectory, "refined", context)
         iterations += current.iterations
     return replace(current, iterations=iterations, warm_start=solution.warm_start)
 

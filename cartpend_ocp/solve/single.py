@@ -1,23 +1,21 @@
-"""Solve a scenario: build the collocation NLP, warm-start it, run Ipopt, verify the result.
+"""One Ipopt run of a built problem, verified: :func:`solve_problem`.
 
-:func:`solve_scenario` is the entry point; it never raises for a solver failure but returns a
-:class:`Solution` whose ``status`` is ``solved`` only when Ipopt converged *and* the
-independent verification (:mod:`cartpend_ocp.check.verify`) passed. It runs the attempts of
-:mod:`cartpend_ocp.solve.continuation` (warm starts, obstacle homotopy, coarse mesh, refinement)
-until one is verified; :func:`solve_problem` is one Ipopt run of a built problem.
-:func:`check_feasibility` asks whether the task can be done at all (zero objective).
+The solver comes from the context's cache (built on first use for the problem and Ipopt
+options) and stops at the context's deadline; its result is unpacked into a trajectory whose
+sampler is the collocation polynomial and checked by the independent verification
+(:mod:`cartpend_ocp.check.verify`). The status is ``solved`` only when Ipopt converged *and*
+the verification passed.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
-from cartpend_ocp.nlp.solvers import DEFAULT_CACHE, SolverCache, log_size, read_log
+from cartpend_ocp.check.verify import Verification, verify
+from cartpend_ocp.nlp.solvers import log_size, read_log
 from cartpend_ocp.nlp.transcription import (
     CollocationProblem,
     Structure,
@@ -26,218 +24,64 @@ from cartpend_ocp.nlp.transcription import (
     scenario_parameters,
 )
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import Scenario, validated
-from cartpend_ocp.solve.guess import initial_variables, make_guess
+from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.context import SolveContext
+from cartpend_ocp.solve.guess import initial_variables
+from cartpend_ocp.solve.result import Iterate, Solution
 
-DEFAULT_WALL_TIME = 120.0
-"""Ipopt's ``max_wall_time`` [s] per attempt unless ``solver.ipopt`` sets it."""
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """Ipopt return statuses that count as converged (before the verification)."""
 STATUS_OF = {
     "Infeasible_Problem_Detected": "infeasible",
     "Maximum_Iterations_Exceeded": "max_iter",
 }
-
-
-@dataclass(frozen=True, eq=False)
-class Solution:
-    """The outcome of one solve.
-
-    Attributes
-    ----------
-    status : ``solved``, ``infeasible``, ``max_iter`` or ``failed``.
-    message : one line explaining the status.
-    trajectory : the result on the mesh nodes, labelled ``optimal``, its ``sampler`` the
-        collocation polynomial; ``None`` when no solve was attempted.
-    objective : ``effort * integral F^2 dt + time * T`` [N^2 s, s weighted].
-    final_time : T [s].
-    iterations : Ipopt iterations.
-    solve_seconds : wall time of the Ipopt call [s].
-    build_seconds : time to build the NLP and the solver [s].
-    stats : Ipopt's statistics (return status, timings per function...).
-    verification : the independent check of ``trajectory``.
-    warm_start : the guess's name.
-    log : Ipopt's printed output.
-    iterate : the primal-dual solution, to warm-start a neighbouring run (``iterate=``).
-    attempts : every attempt of the continuation, in order.
-    diagnosis : without a verified solution, the violated constraints of ``trajectory``
-        ranked worst first, in words (:mod:`cartpend_ocp.check.diagnose`), then hints.
-    fractions : the mesh solved on, each interval's share of ``final_time`` (N,).
-    """
-
-    status: str
-    message: str
-    trajectory: Trajectory | None = None
-    objective: float = float("nan")
-    final_time: float = float("nan")
-    iterations: int = 0
-    solve_seconds: float = 0.0
-    build_seconds: float = 0.0
-    stats: dict[str, Any] = field(default_factory=dict, repr=False)
-    verification: Verification | None = None
-    warm_start: str = ""
-    log: str = field(default="", repr=False)
-    iterate: Iterate | None = field(default=None, repr=False)
-    attempts: tuple[Attempt, ...] = ()
-    diagnosis: tuple[str, ...] = ()
-    fractions: tuple[float, ...] = ()
-
-    @property
-    def solved(self) -> bool:
-        """True for a verified, converged solve."""
-        return self.status == "solved"
-
-
-@dataclass(frozen=True)
-class Attempt:
-    """One solve attempt of the continuation.
-
-    Attributes
-    ----------
-    name : what was tried (``analytic``, ``homotopy (5 steps, obstacles to 100%)``...).
-    status : the attempt's status, as :attr:`Solution.status`.
-    iterations : Ipopt iterations (summed over a homotopy's steps).
-    seconds : wall time of the attempt [s].
-    objective : its objective (nan without one).
-    message : one line from the solver.
-    """
-
-    name: str
-    status: str
-    iterations: int
-    seconds: float
-    objective: float
-    message: str = ""
-
-    @classmethod
-    def of(cls, name: str, solution: Solution, seconds: float) -> Attempt:
-        """The record of ``solution``, an attempt called ``name`` that took ``seconds``."""
-        return cls(
-            name,
-            solution.status,
-            solution.iterations,
-            seconds,
-            solution.objective,
-            solution.message,
-        )
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain mapping of the fields."""
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
-
-
-def solve_scenario(
-    scenario: Scenario,
-    *,
-    guess: Trajectory | str | None = None,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
-    feasibility: bool = False,
-    continuation: bool = True,
-    neighbour: Solution | Iterate | None = None,
-) -> Solution:
-    """Plan the scenario's trajectory.
-
-    Parameters
-    ----------
-    scenario : the task, limits, obstacles and settings.
-    guess : a trajectory, ``"analytic"``, ``"pumping"``, ``"linear"`` or a
-        ``trajectory.csv`` path; default: ``scenario.ocp.warm_start``. The first attempt.
-    tolerances : what the verification accepts.
-    feasibility : with a zero objective: can the task be done at all?
-    continuation : False: only the first attempt (no fallbacks, no refinement): one Ipopt
-        solve, or with ``ocp.coarse_meshes`` the ladder of :mod:`cartpend_ocp.solve.ladder`.
-    neighbour : a re-plan: the solution (or its :attr:`Solution.iterate`) of a scenario of
-        the same structure that differs in its numbers (masses, limits, start and goal,
-        obstacle positions...). The first attempt starts from its primal and dual values
-        with Ipopt's warm-start options, a few iterations; with ``continuation`` one that is
-        not verified gives way to the attempts from ``guess``.
-
-    Raises
-    ------
-    ScenarioError
-        For a scenario (or mapping) that does not validate, one line per problem.
-    """
-    scenario = validated(scenario)  # bad input is refused here, before CasADi sees it
-    if feasibility:
-        scenario = feasibility_scenario(scenario)
-    if isinstance(neighbour, Solution):
-        neighbour = neighbour.iterate
-    if continuation:
-        from cartpend_ocp.solve.continuation import solve_with_continuation
-
-        return solve_with_continuation(scenario, guess, tolerances, neighbour=neighbour)
-    if neighbour is not None:
-        return solve_from_neighbour(scenario, neighbour, tolerances)
-    name = _guess_name(scenario, guess)
-    try:
-        start = make_guess(scenario, guess)
-    except Exception as err:  # a guess that cannot be made is a failed solve, not a crash
-        return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
-    from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
-
-    meshes = coarse_meshes(scenario, guess)
-    climb = solve_on_ladder(scenario, start, name, tolerances, meshes=meshes)
-    return replace(climb.solution, attempts=climb.attempts()) if climb.rungs else climb.solution
-
-
-def solve_from_neighbour(
-    scenario: Scenario, neighbour: Iterate, tolerances: Tolerances = DEFAULT_TOLERANCES
-) -> Solution:
-    """One solve of ``scenario`` from a neighbouring run's primal-dual point (``failed`` for
-    a point of another size)."""
-    problem = DEFAULT_CACHE.problem(Structure.of(scenario))
-    if neighbour.x.size != problem.size:
-        message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
-        return Solution("failed", message, warm_start="neighbour")
-    return solve_problem(problem, scenario, None, "neighbour", tolerances, iterate=neighbour)
-
-
-def check_feasibility(scenario: Scenario, **options: Any) -> Solution:
-    """Can the task be done at all? :func:`solve_scenario` with a zero objective.
-
-    ``status`` is ``solved`` for a verified feasible trajectory; otherwise ``diagnosis``
-    says what stays violated. ``options`` go to :func:`solve_scenario`.
-    """
-    return solve_scenario(scenario, feasibility=True, **options)
-
-
-def feasibility_scenario(scenario: Scenario) -> Scenario:
-    """``scenario`` with both objective weights zero."""
-    objective = scenario.ocp.objective.model_copy(update={"effort": 0.0, "time": 0.0})
-    return scenario.with_changes(ocp={"objective": objective})
+"""The statuses of Ipopt's other returns (all else: ``failed``)."""
+OUT_OF_TIME = "User_Requested_Stop"
+"""Ipopt's return when the solver's deadline stopped it."""
 
 
 def solve_problem(
     problem: CollocationProblem,
     scenario: Scenario,
-    guess: Trajectory,
-    name: str = "",
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    guess: Trajectory | None,
+    name: str,
+    context: SolveContext,
     *,
     iterate: Iterate | None = None,
-    cache: SolverCache = DEFAULT_CACHE,
 ) -> Solution:
     """Solve an already built problem for a scenario of its structure from ``guess``.
 
-    The Ipopt solver comes from ``cache``, built on first use for the problem and options
-    (``build_seconds``: 0 for a cached one, else the problem's and the solver's). With
-    ``iterate`` (a neighbouring run's :attr:`Solution.iterate`) the solve starts from its
-    primal and dual values, with Ipopt's warm-start options, and ``guess`` is not used.
+    Parameters
+    ----------
+    problem : the NLP, of ``scenario``'s structure.
+    scenario : the numbers (parameters and bounds) to solve it for.
+    guess : the warm start; not used with ``iterate``.
+    name : the warm start's name, for the result.
+    context : the solver cache, the deadline (the attempt counts against the budget) and
+        the tolerances.
+    iterate : a neighbouring run's primal-dual point (:attr:`Solution.iterate`): the solve
+        starts from its primal and dual values, with Ipopt's warm-start options.
+
+    Returns
+    -------
+    Solution
+        ``build_seconds`` is 0 for a cached solver, else the problem's and the solver's.
     """
     built = time.perf_counter()
-    jit = scenario.ocp.jit
-    entry, cached = cache.solver(problem, _options(scenario), warm=iterate is not None, jit=jit)
+    warm, jit = iterate is not None, scenario.ocp.jit
+    entry, cached = context.cache.solver(problem, ipopt_options(scenario), warm=warm, jit=jit)
     build_seconds = 0.0 if cached else problem.build_seconds + time.perf_counter() - built
     start = iterate.arguments() if iterate else {"x0": _start(problem, scenario, guess)}
     offset = log_size(entry.log_path)
     parameters = scenario_parameters(scenario)
+    until = context.budget.deadline()
     begin = time.perf_counter()
-    result = entry.solver(p=parameters, **start, **problem.bounds(scenario))
+    result = entry(until, p=parameters, **start, **problem.bounds(scenario))
     solve_seconds = time.perf_counter() - begin
     stats = _plain(entry.solver.stats())
     variables = problem.split(np.asarray(result["x"]).ravel())
     trajectory = optimal_trajectory(problem, variables)
-    check = verify(scenario, trajectory, tolerances)
+    check = verify(scenario, trajectory, context.tolerances)
     status, message = _status(stats, check)
     return Solution(
         status=status,
@@ -257,22 +101,14 @@ def solve_problem(
     )
 
 
-@dataclass(frozen=True, eq=False)
-class Iterate:
-    """A primal-dual point of the NLP: variables, bound and constraint multipliers."""
-
-    x: np.ndarray
-    lam_x: np.ndarray
-    lam_g: np.ndarray
-
-    @classmethod
-    def of(cls, result: dict[str, Any]) -> Iterate:
-        """From an ``nlpsol`` result."""
-        return cls(*(np.asarray(result[k]).ravel() for k in ("x", "lam_x", "lam_g")))
-
-    def arguments(self) -> dict[str, np.ndarray]:
-        """The ``nlpsol`` arguments starting from this point."""
-        return {"x0": self.x, "lam_x0": self.lam_x, "lam_g0": self.lam_g}
+def solve_from_neighbour(scenario: Scenario, neighbour: Iterate, context: SolveContext) -> Solution:
+    """One solve of ``scenario`` from a neighbouring run's primal-dual point (``failed`` for
+    a point of another size)."""
+    problem = context.cache.problem(Structure.of(scenario))
+    if neighbour.x.size != problem.size:
+        message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
+        return Solution("failed", message, warm_start="neighbour")
+    return solve_problem(problem, scenario, None, "neighbour", context, iterate=neighbour)
 
 
 def _start(problem: CollocationProblem, scenario: Scenario, guess: Trajectory) -> np.ndarray:
@@ -309,17 +145,19 @@ def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:
         if check.passed:
             return "solved", f"Ipopt: {ipopt}; verified (max defect {check.max_defect:.2g})"
         return "failed", f"Ipopt: {ipopt}, but verification failed: " + "; ".join(check.problems)
+    if ipopt == OUT_OF_TIME:
+        return "failed", "Ipopt was stopped: the attempt's share of the time budget was used up"
     return STATUS_OF.get(ipopt, "failed"), f"Ipopt: {ipopt}"
 
 
-def _options(scenario: Scenario) -> dict[str, Any]:
-    """Ipopt's options for the scenario (the output file is the solver cache's)."""
+def ipopt_options(scenario: Scenario) -> dict[str, Any]:
+    """Ipopt's options for the scenario (the output file is the solver cache's, the wall
+    time the context's deadline)."""
     ipopt = {
         "max_iter": scenario.solver.max_iter,
         "tol": scenario.solver.tol,
         "print_level": 0,
         "file_print_level": 5,
-        "max_wall_time": DEFAULT_WALL_TIME,
         "honor_original_bounds": "yes",
         "sb": "yes",
     }
@@ -327,7 +165,8 @@ def _options(scenario: Scenario) -> dict[str, Any]:
     return ipopt
 
 
-def _guess_name(scenario: Scenario, guess: Trajectory | str | None) -> str:
+def guess_name(scenario: Scenario, guess: Trajectory | str | None) -> str:
+    """The name of the warm start ``guess`` (default: the scenario's ``ocp.warm_start``)."""
     if isinstance(guess, Trajectory):
         return guess.label or "trajectory"
     return str(scenario.ocp.warm_start if guess is None else guess)

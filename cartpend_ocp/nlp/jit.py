@@ -1,0 +1,124 @@
+"""Compiled NLP functions: C code generated once per structure, loaded from a library after.
+
+With ``ocp.jit`` the derivative functions (gradient, Jacobian, Hessian of the Lagrangian,
+where the evaluation time goes) are generated as C, compiled by the system's C compiler into
+a shared library under :func:`cache_dir` named by the hash of the code, and loaded from there
+by every later build, also in other processes. An index keyed by the structure, CasADi's
+version, the compiler flags and the package's sources names each structure's library, so a
+later build neither derives nor generates anything. Without a compiler the NLP is evaluated
+by CasADi's virtual machine as usual.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from cartpend_ocp.nlp.derivatives import derivative_functions
+from cartpend_ocp.nlp.transcription import CollocationProblem, Structure
+
+COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
+"""C compiler flags of the JIT libraries."""
+
+
+# --- JIT ---------------------------------------------------------------------------------------
+def compiler() -> str | None:
+    """The C compiler (``$CC``, ``gcc``, ``cc``, ``clang``), or None when there is none."""
+    for name in (os.environ.get("CC"), "gcc", "cc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def cache_dir() -> Path:
+    """Where compiled NLP libraries are kept: ``$CARTPEND_OCP_CACHE`` or ``~/.cache/...``."""
+    root = os.environ.get("CARTPEND_OCP_CACHE") or Path.home() / ".cache" / "cartpend_ocp"
+    return Path(root) / "jit"
+
+
+def compiled_functions(problem: CollocationProblem) -> tuple[dict[str, ca.Function], str]:
+    """The problem's derivative functions loaded from their compiled library, and its path.
+
+    The library is the one the index names for the problem's structure (nothing derived or
+    generated), else built by :func:`compile_functions` and entered in the index.
+    """
+    index = cache_dir() / "index" / f"{_index_key(problem.structure)}.json"
+    entry = _read_index(index)
+    if entry is None:
+        functions = derivative_functions(problem)
+        library = compile_functions(list(functions.values()))
+        names = {key: function.name() for key, function in functions.items()}
+        entry = {"library": Path(library).name, "functions": names}
+        _write_atomically(index, json.dumps(entry))
+    library = str(cache_dir() / entry["library"])
+    loaded = {key: ca.external(name, library) for key, name in entry["functions"].items()}
+    return loaded, library
+
+
+def _index_key(structure: Structure) -> str:
+    """What a structure's compiled code depends on, hashed: the structure, CasADi's version,
+    the compiler flags and the package's own sources."""
+    text = json.dumps([repr(structure), ca.__version__, COMPILE_FLAGS, _sources_digest()])
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@functools.cache
+def _sources_digest() -> str:
+    """Hash of the package's Python sources (any change to them is a new index entry)."""
+    digest = hashlib.sha256()
+    package = Path(__file__).parents[1]
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _read_index(index: Path) -> dict[str, Any] | None:
+    """The index entry, or None when there is none, it is unreadable or its library is gone."""
+    try:
+        entry = json.loads(index.read_text())
+        present = (cache_dir() / entry["library"]).is_file()
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return entry if present and isinstance(entry.get("functions"), dict) else None
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, partial = tempfile.mkstemp(dir=path.parent, suffix=".partial")
+    with os.fdopen(handle, "w") as f:
+        f.write(text)
+    os.replace(partial, path)
+
+
+def compile_functions(functions: list[ca.Function]) -> str:
+    """Generate C for ``functions``, compile it (once per distinct code) and return the library."""
+    generator = ca.CodeGenerator("nlp.c", {"with_header": False})
+    for function in functions:
+        generator.add(function)
+    code = generator.dump()
+    digest = hashlib.sha256(code.encode()).hexdigest()[:20]
+    folder = cache_dir()
+    library = folder / f"nlp_{digest}.so"
+    if not library.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        _compile(code, library)
+    return str(library)
+
+
+def _compile(code: str, library: Path) -> None:
+    """Compile ``code`` into ``library`` atomically (a partial file is never visible)."""
+    with tempfile.TemporaryDirectory(dir=library.parent) as work:
+        source, partial = Path(work) / "nlp.c", Path(work) / library.name
+        source.write_text(code)
+        command = [compiler(), *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"]
+        subprocess.run(command, check=True, capture_output=True)
+        partial.replace(library)
