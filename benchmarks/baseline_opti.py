@@ -5,7 +5,7 @@ Kelly's cart-pole swing-up (SIAM Review 2017): cart 1.0 kg, pole 0.3 kg, l = 0.5
 force constant per interval, straight-line guess, no warm start, MX not expanded: the way most
 people first write it, and so the fair baseline for ``cartpend_ocp``'s transcription.
 
-The dynamics are typed in here (the same equations as ``CONTRACT.md`` §1), on purpose
+The dynamics are typed in here (the same equations as ``docs/model.md``), on purpose
 independent of the package.
 """
 
@@ -34,7 +34,7 @@ class BaselineResult:
 
 
 def _rhs(s: ca.MX, force: ca.MX) -> ca.MX:
-    """Cart-pendulum dynamics, theta from upright (CONTRACT.md §1), frictionless."""
+    """Cart-pendulum dynamics, theta from upright (docs/model.md), frictionless."""
     theta, dx, dtheta = s[1], s[2], s[3]
     M, m, l, g = CART_MASS, POLE_MASS, LENGTH, GRAVITY
     c, sn = ca.cos(theta), ca.sin(theta)

@@ -1,7 +1,7 @@
 """The benchmark problems: Kelly's swing-up and the default obstacle course, and their variants.
 
-Every case is a :class:`~cartpend_ocp.scenario.schema.Scenario` loaded from ``configs/`` and changed only
-in the keys a benchmark varies (mesh, degree, warm start, a swept parameter).
+Every case is a :class:`~cartpend_ocp.scenario.schema.Scenario` loaded from ``configs/`` and
+changed only in the keys a benchmark varies (mesh, degree, warm start, a swept parameter).
 """
 
 from __future__ import annotations
@@ -9,7 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.scenario.schema import Scenario, load_scenario
+from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.schema import Scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 CASES = {

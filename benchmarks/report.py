@@ -27,8 +27,9 @@ NOTES = """How it is measured:
   Ipopt solve on its own mesh (`coarse_meshes: []`), as are the warm-start comparisons, so
   that the warm starts compare like with like.
 - The baseline is `benchmarks/baseline_opti.py` as written (Opti with MX, one `subject_to` per
-  collocation point, no expansion), run in this process; it is slower here than the Opti row
-  of FINDINGS.md, so the speed-up over the best peer there (SX `nlpsol`, 0.47 s) is smaller.
+  collocation point, no expansion), run in this process: it includes Opti's lazy
+  construction of the derivatives in its solve, so an expert's Opti (expanded, simple bounds
+  detected) or SX `nlpsol` is much closer (benchmarks/README.md).
 - Build and solve against N run in a fresh process per N, so peak memory is that run's own.
 - Throughput uses persistent worker processes (multiprocessing), rebuilding the solver per
   run, reusing it, or reusing it with each run warm-started from its neighbour in the sweep;
@@ -310,7 +311,7 @@ def throughput_table(rows: list[dict[str, Any]]) -> str:
         "Each run: guess, solve and the independent verification (CVODES per interval), "
         "in persistent worker processes (multiprocessing, spawn), timed after start-up; one "
         "Ipopt attempt per run. *Neighbour warm start*: the sweep cut in order into chains of "
-        "`cartpend_ocp.runs.batch.CHAIN_LENGTH` runs, a chain solved in order by one worker, each "
+        "`cartpend_ocp.runs.plan.CHAIN_LENGTH` runs, a chain solved in order by one worker, each "
         "run from the previous solved run's primal-dual point (the first of a chain, or one "
         "whose neighbour start is not verified, from its own warm start). With 2 workers on "
         "this shared 2-core machine the build + solve sums grow with the contention.\n"

@@ -146,7 +146,7 @@ def throughput(case: str, runs: int, intervals: int, workers: int, mode: str) ->
     the sweep), else one run each."""
     import multiprocessing
 
-    from cartpend_ocp.runs.batch import CHAIN_LENGTH
+    from cartpend_ocp.runs.plan import CHAIN_LENGTH
 
     scenarios = sweep(case, runs, intervals=intervals, warm_start="linear")
     length = CHAIN_LENGTH if mode == "neighbour" else 1

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from cartpend_ocp.physics.model import CartPendulum, Friction
-from cartpend_ocp.scenario.schema import Scenario, load_scenario
+from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.schema import Scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

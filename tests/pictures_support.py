@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from cartpend_ocp.physics.trajectory import Phase, Trajectory
-from cartpend_ocp.scenario.schema import Scenario, load_scenario
+from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.schema import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 COURSE = ROOT / "configs" / "obstacle_course.yaml"
@@ -59,7 +60,7 @@ def write_run(
     analytic: Trajectory,
     summary: dict | None = None,
 ) -> Path:
-    """A run directory in the layout of CONTRACT.md §3 from given trajectories."""
+    """A run directory in the layout of docs/run-directory.md from given trajectories."""
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(scenario.to_yaml())
     optimal.write_csv(run_dir / "trajectory.csv")

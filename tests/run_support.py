@@ -152,7 +152,7 @@ def batch_process(paths: list[Path], out: Path, *args: str, solve: str = "slow_s
     )
 
 
-CONTRACT_KEYS = {
+SUMMARY_KEYS = {
     "name",
     "status",
     "objective",
@@ -165,4 +165,4 @@ CONTRACT_KEYS = {
     "verification",
     "analytic",
 }
-"""The fields of summary.json that CONTRACT.md §3 requires."""
+"""The fields of summary.json that every run has (docs/run-directory.md)."""

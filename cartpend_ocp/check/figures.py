@@ -1,6 +1,6 @@
-"""Analytic versus optimal, side by side, and the body of ``summary.json``.
+"""A trajectory's figures, and two trajectories side by side (analytic against optimal).
 
-Both trajectories are judged by the same code (:func:`cartpend_ocp.check.verify.verify`) and under
+Both are judged by the same code (:func:`cartpend_ocp.check.verification.verify`) and under
 the same objective ``effort * integral F^2 dt + time * T`` (the force held constant between
 nodes, so the integral is exact).
 """
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from cartpend_ocp.check.verify import verify
+from cartpend_ocp.check.verification import verify
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
 

@@ -2,7 +2,7 @@
 
 Each command takes the parsed arguments and returns an exit code; bad input is raised as
 :class:`BadInputError` before anything is written. Pictures come from :mod:`cartpend_ocp.viz.plots`,
-:mod:`cartpend_ocp.viz.animate` and :mod:`cartpend_ocp.seed.portrait`; nothing is drawn here.
+:mod:`cartpend_ocp.viz.animation` and :mod:`cartpend_ocp.seed.portrait`; nothing is drawn here.
 """
 
 from __future__ import annotations
@@ -18,11 +18,21 @@ from typing import Any
 from cartpend_ocp.cli.terminal import BatchProgress, format_analytic, format_batch, format_run
 from cartpend_ocp.runs.rundir import commit, discard, produce_run, stage_dir
 from cartpend_ocp.scenario.errors import ScenarioError, in_file
+from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.scenario.names import safe_name
-from cartpend_ocp.scenario.schema import Scenario, load_scenario
+from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.summary import json_ready
 
-SOLVED, NOT_VERIFIED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
+SOLVED = 0
+"""Exit code: solved and verified (for ``analytic``, ``plot``...: done)."""
+NOT_VERIFIED = 1
+"""Exit code: the solver did not reach a verified solution; the run directory says why."""
+BAD_INPUT = 2
+"""Exit code: bad input, one line per problem on stderr, nothing written."""
+INTERNAL_ERROR = 70
+"""Exit code: a bug in cartpend-ocp (``EX_SOFTWARE`` of sysexits.h); one line on stderr."""
+INTERRUPTED = 130
+"""Exit code: Ctrl-C or SIGTERM; nothing half-written is left."""
 PROG = "cartpend-ocp"
 
 
@@ -136,7 +146,8 @@ def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
 def batch(args: argparse.Namespace) -> int:
     """``batch FILE|DIR ... [--workers N] [--scheduler ADDRESS] [--warm-start own|neighbour]
     [--chain-length N] [--out DIR] ...``."""
-    from cartpend_ocp.runs.batch import SchedulerError, run_batch
+    from cartpend_ocp.runs.batch import run_batch
+    from cartpend_ocp.runs.plan import SchedulerError
     from cartpend_ocp.scenario.sweep import collect_runs
 
     _check_batch_options(args)
@@ -213,7 +224,7 @@ def _batch_body(result: Any) -> dict[str, Any]:
 # --- pictures ------------------------------------------------------------------------------------
 def plot(args: argparse.Namespace) -> int:
     """``plot RUN_DIR``: the run's pictures under ``RUN_DIR/plots/``."""
-    from cartpend_ocp.viz.plots import plot_run
+    from cartpend_ocp.runs.record import plot_run
 
     check_run_dir(args.run_dir)
     for path in plot_run(args.run_dir):
@@ -223,7 +234,7 @@ def plot(args: argparse.Namespace) -> int:
 
 def animate(args: argparse.Namespace) -> int:
     """``animate RUN_DIR [--speed X] [--fps N] [--format gif|mp4]``."""
-    from cartpend_ocp.viz.animate import animate_run
+    from cartpend_ocp.runs.record import animate_run
 
     check_run_dir(args.run_dir)
     for option, value in (("--speed", args.speed), ("--fps", args.fps)):
@@ -239,7 +250,7 @@ def animate(args: argparse.Namespace) -> int:
 
 def portrait(args: argparse.Namespace) -> int:
     """``portrait FILE [--force F] [--run RUN_DIR]... [--out PATH]``."""
-    from cartpend_ocp.seed.portrait import plot_portrait
+    from cartpend_ocp.viz.portrait import plot_portrait
 
     scenario = read_scenario(args.file)
     for run_dir in args.run:

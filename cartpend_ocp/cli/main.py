@@ -1,8 +1,8 @@
 """The ``cartpend-ocp`` command line: the only place that knows arguments and exit codes.
 
-Exit codes (``CONTRACT.md`` §4): 0 solved; 1 the solver did not reach a verified solution (the
-run directory records why); 2 bad input, one line per problem on stderr and nothing written;
-130 interrupted.
+Exit codes (``docs/exit-codes.md``): 0 solved; 1 the solver did not reach a verified solution
+(the run directory records why); 2 bad input, one line per problem on stderr and nothing
+written; 70 an internal error (a bug); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.cli import commands as commands_
-from cartpend_ocp.cli.commands import BAD_INPUT, INTERRUPTED, NOT_VERIFIED, PROG, BadInputError
-from cartpend_ocp.runs.batch import CHAIN_LENGTH, WARM_STARTS
+from cartpend_ocp.cli.commands import BAD_INPUT, INTERNAL_ERROR, INTERRUPTED, PROG, BadInputError
+from cartpend_ocp.runs.plan import BATCH_WARM_STARTS, CHAIN_LENGTH
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -46,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"{PROG}: internal error: {type(err).__name__}: {err}", file=sys.stderr)
         print(f"{PROG}: (set CARTPEND_OCP_DEBUG=1 to see the traceback)", file=sys.stderr)
-        return NOT_VERIFIED
+        return INTERNAL_ERROR
     finally:
         signal.signal(signal.SIGTERM, previous)
 
@@ -78,7 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
             "batch configs/sweeps/pendulum_mass.yaml --workers 4",
             "plot runs/obstacle-course",
         )
-        + "\n\nexit codes: 0 solved, 1 not verified, 2 bad input, 130 interrupted",
+        + "\n\nexit codes: 0 solved, 1 not verified, 2 bad input, 70 internal error, "
+        "130 interrupted",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
@@ -168,7 +169,7 @@ def _add_batch(commands) -> None:
     sub.add_argument("--retry-failed", action="store_true", help="re-solve unsolved runs too")
     sub.add_argument(
         "--warm-start",
-        choices=WARM_STARTS,
+        choices=BATCH_WARM_STARTS,
         default="own",
         help="own: each run from its scenario's warm start (default); neighbour: each run of "
         "a structure from the last solved run of its chain of --chain-length consecutive runs "

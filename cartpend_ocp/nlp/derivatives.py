@@ -8,17 +8,14 @@ derivative over the mesh, and scatter the blocks' nonzeros into the global spars
 a constant index map (summing where intervals share a variable, the final time). The
 objective's gradient is small and comes from plain MX AD. Building is then independent of
 ``N`` up to the index arithmetic, and the evaluation is the SX virtual machine's, without the
-symbolic differentiation of the whole mesh that a plain ``nlpsol`` of the expanded NLP does
-(0.3 s at N = 100, 1.4 s at N = 400 on this machine).
+symbolic differentiation of the whole mesh that a plain ``nlpsol`` of the expanded NLP does.
 
 :func:`derivative_functions` returns the ``grad_f``, ``jac_g`` and ``hess_lag`` Functions in the
 signatures CasADi's Ipopt interface expects (``nlpsol`` options of those names). The interface
 asks ``jac_g`` for the Jacobian alone (it passes no buffer for the signature's ``g`` output,
 as CasADi's other solver interfaces do), but a virtual machine computes every output it has:
 so ``jac_g``'s ``g`` has the rows' shape and no nonzeros, and the Jacobian is computed without
-the rows (an interval's Jacobian in 322 SX instructions instead of 473 with the rows on Kelly's
-swing-up, 1645 instead of 2152 on the obstacle course). Ipopt's constraint values come from
-the NLP's own ``g``.
+the rows (a third fewer instructions). Ipopt's constraint values come from the NLP's own ``g``.
 """
 
 from __future__ import annotations
@@ -111,8 +108,7 @@ def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
 
     Of the two exact Hessians, the symmetric one (``casadi.hessian``, star colouring) and the
     lower triangle of the Jacobian of the gradient (plain colouring), the one with fewer SX
-    instructions is kept: the latter on Kelly's swing-up (536 instead of 659 at degree 3), the
-    former on the obstacle course (1967 instead of 2101).
+    instructions is kept (which one depends on the structure).
     """
     z = ca.SX.sym("z", interval.size1_in(0))
     p = ca.SX.sym("p", interval.size1_in(1))

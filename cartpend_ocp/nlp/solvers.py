@@ -52,14 +52,9 @@ WARM_START_OPTIONS = {
 pushes off the bounds) and start the barrier parameter near where the previous solve ended."""
 LINEAR_SOLVER_OPTIONS = {"mumps_pivot_order": 0, "mumps_mem_percent": 100}
 """Ipopt options under every solver's own (which override them): MUMPS with the approximate
-minimum degree ordering. On this banded KKT system an iteration costs 1.6-2.5x less than with
-MUMPS' automatic choice (METIS) on the obstacle course (N = 100-400) and about 15 % less on
-Kelly's swing-up. The factors differ by rounding only, but on the nonconvex course that can
-change Ipopt's path and its iteration count either way. MUMPS' workspace is its estimate plus
-100 % rather than Ipopt's default 1000 %: the same factors, but the course's solve at N = 100
-fell from about 1.5 to 1.3 s, nearly all of it system time spent mapping the larger workspace
-at every factorisation. Ipopt doubles the figure and refactorises if a factorisation ever
-needs more."""
+minimum degree ordering, and a workspace of its estimate plus 100 % rather than Ipopt's default
+1000 % (Ipopt doubles it and refactorises if a factorisation ever needs more). Why: see
+``benchmarks/README.md``."""
 BLAS_LIBRARIES = (
     "libcasadi-tp-openblas.so.0",
     "libcasadi-tp-openblas.0.dylib",
@@ -228,11 +223,9 @@ def single_threaded_blas() -> bool:
     """Run CasADi's OpenBLAS on one thread (once per process); True when it was set here.
 
     The dense fronts MUMPS factorises in these banded KKT systems are small, and OpenBLAS'
-    further threads mostly wait for work, spinning in the kernel: the obstacle course at
-    N = 200 took 8.5 CPU seconds, 5.8 of them system time, with OpenBLAS' default of a thread
-    per core, and 6.5 CPU seconds (0.03 system) with one, in the same wall time or less; a
-    second solve on the other core (a batch, a Dask worker) no longer competes with them. A
-    count set in the environment (:data:`BLAS_THREAD_VARIABLES`) is left as it is.
+    further threads mostly wait for work, spinning in the kernel (``benchmarks/README.md``);
+    with one thread a second solve on the other core (a batch, a Dask worker) does not compete
+    with them. A count set in the environment (:data:`BLAS_THREAD_VARIABLES`) is left as is.
     """
     if any(os.environ.get(name) for name in BLAS_THREAD_VARIABLES):
         return False

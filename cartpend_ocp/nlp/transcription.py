@@ -35,7 +35,7 @@ For any point ``p`` in the convex hull of those rod positions and any ``z`` in t
 hull point *and* over the whole region it sweeps between them, except for the small bulge of
 the bob's arc beyond its chords (``l dtheta^2 / 8`` for a turn ``dtheta`` between hull
 points). This is why the line is shared by an interval: a line per point lets the rod cut an
-obstacle's corner between points (FINDINGS: ~1 cm at N = 100). Where one line cannot
+obstacle's corner between points (by about 1 cm at N = 100). Where one line cannot
 separate a whole interval's sweep (the rod wrapping round an obstacle within one interval),
 the constraint is conservative; a finer mesh removes that. For a single hull point the
 constraints are exact: when the rod and the obstacle are at least ``c`` apart, the separating
@@ -50,10 +50,9 @@ Write the box as ``{z : A z <= q}`` with ``A = (e_x, -e_x, e_y, -e_y)`` and
 ``lam >= 0`` (simple bounds) instead of ``(a_x, a_y, b)``; the line is ``a = -A^T lam``,
 ``b = -lam . q``, with the same ``a . a <= 1`` and rod rows as above and *no* corner rows: for
 ``z`` in the box ``lam . (A z - q) <= 0``, so ``a . z - b >= 0`` holds by construction (the
-OBCA form of Zhang, Liniger and Borrelli). The guarantee is the same. On the default course
-it took 67 / 102 / 302 Ipopt iterations at N = 100 / 200 / 400 instead of 76 / 180 / 321 (an
-algebraically equal variant took 252 at N = 400: the counts there depend on rounding), but
-reached another local optimum at N = 100 (29.37 instead of 28.02): an option, not the default.
+OBCA form of Zhang, Liniger and Borrelli). The guarantee is the same; it takes fewer
+iterations on fine meshes but reaches other local optima (``benchmarks/README.md``): an
+option, not the default.
 
 The rail is a bound on the nodes and collocation points and, with obstacles only, a linear
 constraint at the further hull points.
@@ -151,7 +150,7 @@ class Structure:
         Only with obstacles: there the rod's hull points are between the collocation points,
         and the cart must keep to the rail at them too. Without obstacles the rail is only a
         bound at the nodes and collocation points, like every other transcription's; extra
-        inequality rows cost interior-point iterations (Kelly at N = 50: 35 instead of 12).
+        inequality rows cost interior-point iterations.
         The interval's end is the next node, bounded already.
         """
         if not self.obstacle_kinds:

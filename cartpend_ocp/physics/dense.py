@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from cartpend_ocp.physics.model import CartPendulum
-from cartpend_ocp.physics.simulate import cvodes_options, integrate_intervals, unit_time_ode
+from cartpend_ocp.physics.simulation import cvodes_options, integrate_intervals, unit_time_ode
 from cartpend_ocp.physics.trajectory import StateSampler, Trajectory
 
 DENSE_SAMPLES = 2000

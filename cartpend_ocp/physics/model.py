@@ -1,6 +1,6 @@
 """The cart-pendulum model: parameters, Lagrangian equations of motion, geometry, energy.
 
-Convention (``CONTRACT.md`` §1): ``q = (x, theta)`` with ``theta`` measured from upright
+Convention (``docs/model.md``): ``q = (x, theta)`` with ``theta`` measured from upright
 (``theta = pi`` hangs down), the pivot on the rail at ``(x, 0)`` and the bob at
 ``(x + l sin(theta), l cos(theta))``. State ``s = (x, theta, dx, dtheta)``, input the force
 ``F`` on the cart [N].

@@ -1,6 +1,6 @@
 """Obstacles in the pendulum's plane and exact distances from the rod to them.
 
-Two shapes: axis-aligned boxes and circles, in the frame of ``CONTRACT.md`` §1 (x along the
+Two shapes: axis-aligned boxes and circles, in the frame of ``docs/model.md`` (x along the
 rail, y up, the pivot at ``y = 0``). Distances here are numpy and exact; they are used to check
 trajectories between collocation points and to initialise the optimiser's separating lines.
 

@@ -2,7 +2,7 @@
 
 A :class:`Trajectory` holds node times, states and the force, how to interpolate between the
 nodes, and (for the analytic solution) its phase boundaries. It reads and writes the
-``t,x,theta,dx,dtheta,F`` CSV of ``CONTRACT.md`` §3, where ``F`` in row k is held constant on
+``t,x,theta,dx,dtheta,F`` CSV of ``docs/run-directory.md``, where ``F`` in row k is held constant on
 ``[t_k, t_k+1)`` and the last row repeats it.
 """
 
@@ -126,7 +126,8 @@ class Trajectory:
 
     def least_clearance(self, obstacles: tuple, rod_length: float, times: np.ndarray) -> float:
         """Least signed distance [m] of the rod (pivot to bob, ``rod_length`` [m]) to any of
-        ``obstacles`` (:mod:`cartpend_ocp.physics.obstacles`) by :meth:`least_over`; inf without any."""
+        ``obstacles`` (:mod:`~cartpend_ocp.physics.obstacles`) by :meth:`least_over`; inf
+        without any."""
         return min(
             (
                 self.least_over(lambda s, o=o: rod_distance(o, rod_length, s), times)
@@ -171,7 +172,7 @@ class Trajectory:
 
     # --- CSV ---------------------------------------------------------------------------------
     def to_csv(self) -> str:
-        """The ``t,x,theta,dx,dtheta,F`` text of ``CONTRACT.md`` §3."""
+        """The ``t,x,theta,dx,dtheta,F`` text (``docs/run-directory.md``)."""
         buf = io.StringIO()
         data = np.column_stack([self.t, self.states, self.force])
         np.savetxt(buf, data, delimiter=",", header=CSV_HEADER, comments="", fmt="%.17g")

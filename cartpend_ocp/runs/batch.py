@@ -65,8 +65,19 @@ from cartpend_ocp.runs.rundir import (
     unpack,
     write_failure,
 )
+from cartpend_ocp.runs.plan import (
+    BATCH_WARM_STARTS,
+    CHAIN_LENGTH,
+    RECYCLE,
+    Chain,
+    Outcome,
+    Plan,
+    Tasks,
+    neighbour_chains,
+    unwritable,
+)
 from cartpend_ocp.scenario.names import safe_name
-from cartpend_ocp.scenario.sweep import Run
+from cartpend_ocp.scenario.sweep import BatchRun
 
 CSV_FIGURES = (
     "status",
@@ -82,29 +93,9 @@ CSV_FIGURES = (
 then ``seconds`` (the run's wall time) and ``message``."""
 
 
-WARM_STARTS = ("own", "neighbour")
-"""``run_batch(warm_start=...)``: each run from its scenario's own warm start, or chained."""
-CHAIN_LENGTH = 10
-"""Runs per neighbour chain (the first of each starts cold): long enough that cold starts are
-few, short enough that a sweep of a few dozen runs still keeps every worker busy."""
-
-CONNECT_TIMEOUT = "10s"
-"""How long to try reaching a Dask scheduler."""
 
 
-@dataclass(frozen=True)
-class Outcome:
-    """A run of the batch, finished now or found complete (``skipped``)."""
 
-    run: Run
-    path: Path
-    summary: dict[str, Any] = field(repr=False)
-    skipped: bool = False
-
-    @property
-    def status(self) -> str:
-        """The run's status (``solved``, ``infeasible``, ``max_iter``, ``failed``)."""
-        return str(self.summary.get("status", "failed"))
 
 
 @dataclass
@@ -136,7 +127,7 @@ def default_workers() -> int:
 
 
 def run_batch(
-    runs: Sequence[Run | Scenario],
+    runs: Sequence[BatchRun | Scenario],
     out: str | Path,
     workers: int | None = None,
     *,
@@ -175,10 +166,10 @@ def run_batch(
     on_outcome : called with each outcome (the skipped ones first) as it is known.
     """
     out = Path(out)
-    runs = [r if isinstance(r, Run) else Run(safe_name(r.name), r) for r in runs]
+    runs = [r if isinstance(r, BatchRun) else BatchRun(safe_name(r.name), r) for r in runs]
     chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers)
     chains = neighbour_chains(runs, chain_length if chained else 1)
-    client = connect(scheduler) if scheduler else None  # before anything is written
+    client = _connect(scheduler) if scheduler else None  # before anything is written
     try:
         out.mkdir(parents=True, exist_ok=True)
         clean_stale(out)
@@ -186,7 +177,7 @@ def run_batch(
         todo = [run for run in runs if not report.known(_complete(run, out, retry_failed))]
         if on_start is not None:
             on_start(len(todo), len(runs) - len(todo))
-        tasks = _Tasks(solve_fn, plots, chained)
+        tasks = Tasks(solve_fn, plots, chained)
         places = workers or default_workers()
         interrupted = _execute(
             todo, chains, out, client, places, tasks, timeout, report, reuse_workers
@@ -202,7 +193,9 @@ def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) 
     """Solve ``todo`` (here by ``chains``); True when interrupted (Ctrl-C or SIGTERM)."""
     try:
         if client is not None:
-            _run_dask(todo, out, client, tasks, timeout, report, reuse, chains)
+            from cartpend_ocp.runs.dask import run_on_dask
+
+            run_on_dask(todo, out, client, tasks, timeout, report, reuse, chains)
         else:
             _run_local(todo, out, workers, tasks, timeout, report, reuse, chains)
     except KeyboardInterrupt:
@@ -213,8 +206,8 @@ def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) 
 # --- planning ------------------------------------------------------------------------------------
 def _check_warm_start(warm_start, chain_length, solve_fn, reuse) -> bool:
     """True when the runs are to be chained; ValueError for a combination that cannot be."""
-    if warm_start not in WARM_STARTS:
-        raise ValueError(f"warm_start: one of {', '.join(WARM_STARTS)}, got {warm_start!r}")
+    if warm_start not in BATCH_WARM_STARTS:
+        raise ValueError(f"warm_start: one of {', '.join(BATCH_WARM_STARTS)}, got {warm_start!r}")
     if warm_start == "own":
         return False
     if chain_length < 1:
@@ -224,21 +217,9 @@ def _check_warm_start(warm_start, chain_length, solve_fn, reuse) -> bool:
     return chain_length > 1
 
 
-def neighbour_chains(runs: Sequence[Run], length: int) -> list[list[Run]]:
-    """The runs cut into chains: each :func:`structure_key` group, in the order of ``runs``,
-    into consecutive pieces of ``length`` runs (the last may be shorter); groups in order of
-    their first run. Fixed by ``runs`` alone."""
-    groups: dict[tuple, list[Run]] = {}
-    for run in runs:
-        groups.setdefault(structure_key(run.scenario), []).append(run)
-    return [
-        group[start : start + length]
-        for group in groups.values()
-        for start in range(0, len(group), length)
-    ]
 
 
-def _complete(run: Run, out: Path, retry_failed: bool) -> Outcome | None:
+def _complete(run: BatchRun, out: Path, retry_failed: bool) -> Outcome | None:
     """The run's outcome if ``out`` already holds it for the same resolved config."""
     path = out / run.name
     summary = read_summary(path)
@@ -265,86 +246,14 @@ class _Collector:
             self.on_outcome(outcome)
 
 
-@dataclass(frozen=True)
-class _Tasks:
-    solve_fn: SolveFn | None
-    plots: bool
-    chained: bool = False
-
-    def __call__(self, run: Run, chain: _Chain | None = None) -> Task:
-        extra: dict[str, Any] = {
-            "sweep": run.swept,
-            "source": str(run.source) if run.source else None,
-        }
-        if not (self.chained and chain is not None):
-            return Task.of(run.scenario, solve_fn=self.solve_fn, plots=self.plots, extra=extra)
-        position = chain.members.index(run.name)
-        extra["chain"] = {"id": chain.name, "position": position, "neighbour": None}
-        return Task.of(run.scenario, plots=self.plots, extra=extra, chain=chain.name)
 
 
-# --- here, worker processes reused per structure -------------------------------------------------
-RECYCLE = 200
-"""Runs one worker process produces before it is replaced by a fresh one (bounds whatever a
-long-lived process might accumulate)."""
 
 
-def structure_key(scenario: Scenario) -> tuple:
-    """What two runs must share for one built solver to serve both.
-
-    The NLP's :class:`~cartpend_ocp.nlp.transcription.Structure` (mesh, degree, collocation,
-    obstacle kinds, box form, friction or none), JIT and the solver settings; everything else
-    a run changes is a parameter or a bound of the same NLP.
-    """
-    from cartpend_ocp.nlp.transcription import Structure
-
-    solver = json.dumps(scenario.to_dict()["solver"], sort_keys=True, default=str)
-    return (Structure.of(scenario), scenario.ocp.jit, solver)
 
 
-@dataclass
-class _Chain:
-    """Runs one worker solves in order: a neighbour chain, or a single run.
-
-    ``name`` is the chain's first run in the sweep (its id); ``members`` the names of every
-    run of the chain, complete ones too (positions); ``runs`` those still to start."""
-
-    name: str
-    members: list[str]
-    runs: deque[Run]
-    started: bool = False
 
 
-class _Plan:
-    """The chains not yet started, grouped by :func:`structure_key`, each group in order.
-
-    ``runs`` are the runs to solve; ``chains`` (default: each run alone) cut them into
-    chains, as :func:`neighbour_chains` (a chain's runs may be only part of it: the others
-    complete), in sweep order."""
-
-    def __init__(self, runs: Sequence[Run], chains: Sequence[Sequence[Run]] | None = None):
-        todo = {run.name for run in runs}
-        self.groups: dict[tuple, deque[_Chain]] = {}
-        for chain in chains if chains is not None else [[run] for run in runs]:
-            left = deque(run for run in chain if run.name in todo)
-            if left:
-                key = structure_key(chain[0].scenario)
-                members = [run.name for run in chain]
-                self.groups.setdefault(key, deque()).append(_Chain(members[0], members, left))
-
-    def __bool__(self) -> bool:
-        return bool(self.groups)
-
-    def take(self, key: tuple | None, attended: Counter) -> tuple[tuple, _Chain]:
-        """The next chain for a worker last on group ``key``: that group's while it lasts,
-        else one of the group with the fewest workers on it (the larger on a tie)."""
-        if key not in self.groups:
-            key = min(self.groups, key=lambda k: (attended[k], -len(self.groups[k])))
-        group = self.groups[key]
-        chain = group.popleft()
-        if not group:
-            del self.groups[key]
-        return key, chain
 
 
 @dataclass
@@ -353,15 +262,15 @@ class _Slot:
 
     worker: Worker | None = None
     key: tuple | None = None
-    chain: _Chain | None = None
-    job: tuple[Run, IsolatedRun] | None = None
+    chain: Chain | None = None
+    job: tuple[BatchRun, IsolatedRun] | None = None
 
     @property
     def busy(self) -> bool:
         """Solving a run, or with runs of its chain still to start."""
         return self.job is not None or bool(self.chain and self.chain.runs)
 
-    def begin(self, tasks: _Tasks, out: Path, timeout, reuse: bool) -> None:
+    def begin(self, tasks: Tasks, out: Path, timeout, reuse: bool) -> None:
         """Start the next run of the chain on this slot's worker (a fresh one if it has none
         or it is dead; one spent is replaced only between chains)."""
         fresh_chain, self.chain.started = not self.chain.started, True
@@ -402,16 +311,16 @@ class _Slot:
 
 
 def _run_local(
-    todo: list[Run],
+    todo: list[BatchRun],
     out: Path,
     workers: int,
-    tasks: _Tasks,
+    tasks: Tasks,
     timeout: float | None,
     report,
     reuse: bool = True,
-    chains: Sequence[Sequence[Run]] | None = None,
+    chains: Sequence[Sequence[BatchRun]] | None = None,
 ) -> None:
-    plan = _Plan(todo, chains)
+    plan = Plan(todo, chains)
     slots = [_Slot() for _ in range(min(workers, len(todo)))]
     graceful = False
     try:
@@ -450,55 +359,29 @@ def _await_reply(jobs: list[IsolatedRun]) -> None:
         time.sleep(POLL)
 
 
-def _settle(run: Run, job: IsolatedRun, out: Path) -> Outcome:
+def _settle(run: BatchRun, job: IsolatedRun, out: Path) -> Outcome:
     """Commit a finished worker's run; a run that cannot be written fails alone."""
     try:
         summary = job.settle(run.scenario)
         return Outcome(run, commit(job.stage, out / run.name), summary)
     except OSError as err:  # a full disk, say: drop the partial run, go on with the batch
-        return _unwritable(run, job.stage, out, err)
+        return unwritable(run, job.stage, out, err)
 
 
-def _unwritable(run: Run, stage: Path, out: Path, err: OSError) -> Outcome:
-    """A run whose directory cannot be written: its stage dropped, failed in memory alone."""
-    discard(stage)
-    message = f"the run could not be written: {err.strerror or err}"
-    return Outcome(run, out / run.name, failure_summary(run.scenario, run.name, message))
 
 
-# --- on a Dask cluster ---------------------------------------------------------------------------
-class SchedulerError(RuntimeError):
-    """The Dask scheduler cannot be reached."""
 
 
-def connect(address: str, timeout: str | None = None) -> Any:
-    """A Dask client of the scheduler at ``address``; raises :class:`SchedulerError`."""
-    distributed = import_distributed()
-    try:
-        wait = timeout or CONNECT_TIMEOUT
-        return distributed.Client(address, timeout=wait, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as err:
-        raise SchedulerError(f"--scheduler {address}: cannot connect ({err})") from None
 
 
-def _run_dask(todo: list[Run], out: Path, client: Any, tasks: _Tasks, timeout, report, reuse,
-              chains: Sequence[Sequence[Run]] | None = None) -> None:  # fmt: skip
-    distributed = import_distributed()
-    stop = f"cartpend-ocp-stop-{secrets.token_hex(4)}"
-    plan = _Plan(todo, chains)  # group by group, each chain (a lone run: a chain of one) a task
-    futures = {
-        _submit(client, chain, tasks, timeout, stop, reuse): list(chain.runs)
-        for group in plan.groups.values()
-        for chain in group
-    }
-    try:
-        for future in distributed.as_completed(list(futures), loop=client.loop):
-            for outcome in _receive(futures[future], future, out):
-                report(outcome)
-    except BaseException:
-        distributed.Event(stop, client=client).set()
-        client.cancel(list(futures))
-        raise
+
+
+def _connect(scheduler: str) -> Any:
+    """A client of the Dask scheduler at ``scheduler`` (:func:`cartpend_ocp.runs.dask.connect`)."""
+    import_distributed()
+    from cartpend_ocp.runs.dask import connect
+
+    return connect(scheduler)
 
 
 def import_distributed() -> Any:
@@ -512,95 +395,22 @@ def import_distributed() -> Any:
     return distributed
 
 
-def _submit(client: Any, chain: _Chain, tasks: _Tasks, timeout, stop: str, reuse: bool) -> Any:
-    items = [(run.scenario.to_dict(), pickle.dumps(tasks(run, chain))) for run in chain.runs]
-    key = f"cartpend-ocp-{chain.runs[0].name}-{secrets.token_hex(4)}"
-    args = (items, list(sys.path), timeout, stop, reuse)
-    return client.submit(remote_chain, *args, key=key, pure=False, retries=0)
 
 
-REMOTE_WORKERS = WorkerPool(RECYCLE)
-"""In a Dask worker process: the worker processes its runs are produced in, reused."""
-atexit.register(REMOTE_WORKERS.close)
 
 
-def remote_chain(
-    items: list[tuple[dict[str, Any], bytes]],
-    sys_path: list[str],
-    timeout: float | None,
-    stop: str | None = None,
-    reuse: bool = True,
-) -> list[dict[str, bytes]]:
-    """On a Dask worker: produce runs ``(scenario, pickled task)`` in order in a worker process;
-    returns their files (:func:`pack`), in the same order.
-
-    With ``reuse`` the worker process is one of :data:`REMOTE_WORKERS`, kept for the whole
-    chain (its runs after the first start from the last one it solved) and then for this
-    Dask worker's later tasks; after a crash a fresh one takes the rest. Else each run has a
-    fresh worker process of its own. ``timeout`` [s] limits each run.
-    """
-    check = _stop_flag(stop)
-    worker, packed = None, []
-    try:
-        for scenario, task in items:
-            if reuse and (worker is None or not worker.alive):
-                if worker is not None:
-                    REMOTE_WORKERS.give(worker)  # closes a dead one
-                worker = REMOTE_WORKERS.take(sys_path)
-            packed.append(_remote_run(scenario, task, sys_path, timeout, check, worker))
-    finally:
-        if worker is not None:
-            REMOTE_WORKERS.give(worker)
-    return packed
 
 
-def _remote_run(scenario, task, sys_path, timeout, stop, worker) -> dict[str, bytes]:
-    stage = Path(tempfile.mkdtemp(prefix="cartpend-ocp-run-"))
-    try:
-        run_isolated(
-            stage, scenario, task, sys_path=sys_path, timeout=timeout, stop=stop, worker=worker
-        )
-        return pack(stage)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
 
 
-def _stop_flag(name: str | None) -> Callable[[], bool] | None:
-    if name is None:
-        return None
-    from dask.distributed import Event
-
-    event = Event(name)
-    return event.is_set
 
 
-def _receive(runs: list[Run], future: Any, out: Path) -> list[Outcome]:
-    """Commit a finished future's runs; a lost or failed task is recorded as failed in each."""
-    try:
-        packed = future.result()
-    except Exception as err:  # the task itself failed (worker lost, cancelled...)
-        message = f"the Dask task failed: {type(err).__name__}: {err}"
-        return [_failed_remotely(run, out, message) for run in runs]
-    outcomes = []
-    for run, files in zip(runs, packed, strict=True):
-        stage = stage_dir(out, run.name)
-        try:
-            unpack(files, stage)
-            summary = read_summary(stage) or {}
-            outcomes.append(Outcome(run, commit(stage, out / run.name), summary))
-        except OSError as err:  # a full disk, say: that run fails, the others are kept
-            outcomes.append(_unwritable(run, stage, out, err))
-    return outcomes
 
 
-def _failed_remotely(run: Run, out: Path, message: str) -> Outcome:
-    stage = stage_dir(out, run.name)
-    summary = write_failure(stage, run.scenario, "dask", message, 0.0)
-    return Outcome(run, commit(stage, out / run.name), summary)
 
 
 # --- the summary table ---------------------------------------------------------------------------
-def write_summary_csv(runs: Sequence[Run], out: Path) -> Path:
+def write_summary_csv(runs: Sequence[BatchRun], out: Path) -> Path:
     """Write ``out/summary.csv``: one row per run of ``runs`` complete in ``out``."""
     swept = list(dict.fromkeys(key for run in runs for key in run.swept))
     columns = ["name", *swept, *CSV_FIGURES, "seconds", "message"]
@@ -618,7 +428,7 @@ def write_summary_csv(runs: Sequence[Run], out: Path) -> Path:
     return target
 
 
-def _row(run: Run, summary: dict[str, Any]) -> dict[str, Any]:
+def _row(run: BatchRun, summary: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"name": run.name}
     row.update({key: _cell(value) for key, value in run.swept.items()})
     row.update({key: _cell(summary.get(key)) for key in CSV_FIGURES})

@@ -14,7 +14,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.scenario.schema import Scenario, load_scenario
+from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.scenario.loading import load_scenario
 
 COLUMNS = (
     "scenario",
@@ -93,7 +94,7 @@ def write_report(run_dirs: Iterable[str | Path], path: str | Path) -> Path:
 
     Parameters
     ----------
-    run_dirs : run directories (``CONTRACT.md`` §3), one per scenario.
+    run_dirs : run directories (``docs/run-directory.md``), one per scenario.
     path : the markdown file; its parent is created. Pictures are linked relative to it.
     """
     path = Path(path)

@@ -1,4 +1,4 @@
-"""Run directories (``CONTRACT.md`` §3): what one run writes, and writing it atomically.
+"""Run directories (``docs/run-directory.md``): what one run writes, and writing it atomically.
 
 A run is produced in a hidden staging directory beside its final place
 (``OUT/.<name>.tmp-<pid>-<token>``) and renamed to ``OUT/<name>`` only when complete, so a run
@@ -12,7 +12,7 @@ Layout of ``OUT/<name>/``:
 - ``analytic.csv``: the analytic three-phase trajectory (absent when it could not be made);
 - ``summary.json``: the figures of :func:`cartpend_ocp.check.figures.summarise`, plus ``run``;
 - ``solve.log``: Ipopt's output, and any error's traceback;
-- ``plots/``: the pictures of :func:`cartpend_ocp.viz.plots.plot_run`.
+- ``plots/``: the pictures of :func:`cartpend_ocp.runs.record.plot_run`.
 """
 
 from __future__ import annotations
@@ -307,7 +307,7 @@ def _write_log(stage: Path, solution: Any, log: list[str]) -> None:
 
 def _plot(stage: Path, log: list[str]) -> None:
     try:
-        from cartpend_ocp.viz.plots import plot_run
+        from cartpend_ocp.runs.record import plot_run
 
         plot_run(stage)
     except Exception as err:  # pictures are not worth losing a solved run for

@@ -43,7 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from cartpend_ocp.scenario.schema import Scenario, parse_scenario
+from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.scenario.loading import parse_scenario
 from cartpend_ocp.runs.rundir import (
     DONE_MARK,
     LOG,

@@ -1,34 +1,22 @@
-"""Scenario files: one typed, documented schema for the YAML of ``CONTRACT.md`` §2.
+"""The scenario schema: one typed, documented section per part of a scenario file.
 
-:func:`load_scenario` reads a file, :func:`parse_scenario` a mapping; both return a frozen
-:class:`Scenario` with every default filled in, or raise :class:`ScenarioError` listing every
-problem at once, one line each, naming the key's path (``model.rod_lenght: unknown key (did you
-mean rod_length?)``).
+Every section is a frozen pydantic model with a docstring per field and its default; a
+:class:`Scenario` is a whole file resolved. Reading files and mappings into it is
+:mod:`cartpend_ocp.scenario.loading`; the keys and defaults are listed in ``docs/scenario.md``.
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import math
-import os
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import casadi as ca
 import yaml
 from pydantic import (
-    AfterValidator,
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
     Field,
     PlainSerializer,
     PlainValidator,
     StrictBool,
-    ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
@@ -36,58 +24,31 @@ from pydantic import (
 
 from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
 from cartpend_ocp.physics.obstacles import Box, Circle, Obstacle, rod_distance
-from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.errors import ScenarioError, explain, read_yaml_mapping, show
+from cartpend_ocp.scenario.errors import show
+from cartpend_ocp.scenario.options import option_problems
+from cartpend_ocp.scenario.types import (
+    FiniteFloat,
+    Length,
+    Mass,
+    NonNegativeFloat,
+    Pair,
+    PositiveFloat,
+    Strict,
+    sane,
+)
 
 YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-"""libyaml's safe dumper where PyYAML was built with it (the same text, 4x faster), else
-PyYAML's own."""
-MAGNITUDE = 1.0e6
-"""Largest magnitude of any number in a scenario file (SI units): beyond it a value is a typo."""
-PositiveFloat = Annotated[float, Field(gt=0, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
-NonNegativeFloat = Annotated[float, Field(ge=0, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
-FiniteFloat = Annotated[float, Field(ge=-MAGNITUDE, le=MAGNITUDE, allow_inf_nan=False, strict=True)]
-WARM_STARTS = ("analytic", "pumping", "linear")
+"""libyaml's safe dumper where PyYAML was built with it (the same text, faster), else PyYAML's
+own."""
+GUESS_NAMES = ("analytic", "pumping", "linear")
 """The named warm starts; any other ``ocp.warm_start`` is the path of a ``trajectory.csv``."""
 MAX_COLLOCATION_POINTS = 10_000
 """Cap on ``ocp.intervals * ocp.degree``: the NLP's size and solve time grow with it (2000 x 3
 without obstacles already takes several seconds; the shipped scenarios use at most 400)."""
 
 
-def _sane(low: float, high: float, unit: str) -> AfterValidator:
-    """Refuse a value outside ``[low, high]``, the range a cart-pendulum rig can have."""
-
-    def check(value: float) -> float:
-        if not low <= value <= high:
-            where = f"[{low:g}, {high:g}]" + (f" {unit}" if unit else "")
-            raise ValueError(f"must lie in {where}, got {value:g}")
-        return value
-
-    return AfterValidator(check)
-
-
-Mass = Annotated[PositiveFloat, _sane(1e-3, 1e3, "kg")]
-Length = Annotated[PositiveFloat, _sane(1e-3, 100.0, "m")]
-
-
-def _as_pair(value: Any) -> Any:
-    """Accept a YAML list of two entries for a ``(min, max)`` or ``(x, y)`` pair."""
-    if isinstance(value, list | tuple):
-        if len(value) != 2:
-            raise ValueError(f"expected a list of 2 numbers, got {len(value)} entries")
-        return tuple(value)
-    raise ValueError(f"expected a list of 2 numbers, got {show(value)}")
-
-
-Pair = Annotated[tuple[FiniteFloat, FiniteFloat], BeforeValidator(_as_pair)]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
-
-
 # --- model ------------------------------------------------------------------------------------
-class FrictionConfig(_Strict):
+class FrictionConfig(Strict):
     """Friction coefficients (all default 0) and the Coulomb smoothing ``eps``."""
 
     cart_viscous: NonNegativeFloat = 0.0
@@ -98,11 +59,11 @@ class FrictionConfig(_Strict):
     """b_pv [N m s]"""
     pendulum_coulomb: NonNegativeFloat = 0.0
     """b_pc [N m]"""
-    smoothing: Annotated[PositiveFloat, _sane(1e-4, 10.0, "m/s or rad/s")] = 0.01
+    smoothing: Annotated[PositiveFloat, sane(1e-4, 10.0, "m/s or rad/s")] = 0.01
     """eps [m/s or rad/s] of ``tanh(v / eps)``"""
 
 
-class ModelConfig(_Strict):
+class ModelConfig(Strict):
     """Physical parameters of the rig."""
 
     cart_mass: Mass
@@ -111,7 +72,7 @@ class ModelConfig(_Strict):
     """m [kg]"""
     rod_length: Length
     """l [m], pivot to the bob's centre"""
-    gravity: Annotated[PositiveFloat, _sane(1e-3, 1e3, "m/s^2")] = 9.81
+    gravity: Annotated[PositiveFloat, sane(1e-3, 1e3, "m/s^2")] = 9.81
     """g [m/s^2]"""
     pulley_radius: Length = 0.028
     """r [m]; motor torque = F r"""
@@ -130,7 +91,7 @@ class ModelConfig(_Strict):
 
 
 # --- limits and task --------------------------------------------------------------------------
-class LimitsConfig(_Strict):
+class LimitsConfig(Strict):
     """Rail bounds on the cart centre [m] and the force limit ``|F| <= force`` [N]."""
 
     rail: Pair
@@ -144,7 +105,7 @@ class LimitsConfig(_Strict):
         return rail
 
 
-class StateConfig(_Strict):
+class StateConfig(Strict):
     """A boundary state; a component set to ``null`` is left free."""
 
     x: FiniteFloat | None = 0.0
@@ -157,11 +118,11 @@ class StateConfig(_Strict):
         return tuple(getattr(self, name) for name in STATE_NAMES)
 
 
-class DurationConfig(_Strict):
+class DurationConfig(Strict):
     """Free final time in ``[min, max]`` [s]."""
 
-    min: Annotated[PositiveFloat, _sane(1e-3, 1e4, "s")] = 0.5
-    max: Annotated[PositiveFloat, _sane(1e-3, 1e4, "s")] = 6.0
+    min: Annotated[PositiveFloat, sane(1e-3, 1e4, "s")] = 0.5
+    max: Annotated[PositiveFloat, sane(1e-3, 1e4, "s")] = 6.0
 
     @model_validator(mode="after")
     def _ordered(self) -> DurationConfig:
@@ -175,7 +136,7 @@ class DurationConfig(_Strict):
         return self.min == self.max
 
 
-class TaskConfig(_Strict):
+class TaskConfig(Strict):
     """Start and goal states and the duration bounds."""
 
     start: StateConfig
@@ -198,7 +159,7 @@ class TaskConfig(_Strict):
 
 
 # --- obstacles --------------------------------------------------------------------------------
-class BoxShape(_Strict):
+class BoxShape(Strict):
     """``x: [min, max]``, ``y: [min, max]`` [m]."""
 
     x: Pair
@@ -212,14 +173,14 @@ class BoxShape(_Strict):
         return span
 
 
-class CircleShape(_Strict):
+class CircleShape(Strict):
     """``center: [x, y]`` [m] and ``radius`` [m]."""
 
     center: Pair
     radius: PositiveFloat
 
 
-class ObstacleItem(_Strict):
+class ObstacleItem(Strict):
     """One obstacle: exactly one of ``box`` or ``circle``, and an optional ``name``."""
 
     box: BoxShape | None = None
@@ -242,7 +203,7 @@ class ObstacleItem(_Strict):
         return Circle(center=self.circle.center, radius=self.circle.radius, name=name)
 
 
-class ObstaclesConfig(_Strict):
+class ObstaclesConfig(Strict):
     """The obstacles and the least rod clearance [m]."""
 
     clearance: NonNegativeFloat = 0.02
@@ -254,13 +215,13 @@ class ObstaclesConfig(_Strict):
 
 
 # --- analytic, ocp, solver --------------------------------------------------------------------
-class AnalyticConfig(_Strict):
+class AnalyticConfig(Strict):
     """The seed's three-phase trajectory; ``target_angle`` null: chosen from the obstacles."""
 
     target_angle: FiniteFloat | None = None
 
 
-class ObjectiveConfig(_Strict):
+class ObjectiveConfig(Strict):
     """Weights of ``integral F^2 dt`` [1/(N^2 s)] and of the final time ``T`` [1/s]."""
 
     effort: NonNegativeFloat = 1.0
@@ -281,7 +242,7 @@ def _coarse_meshes(value: Any) -> str | tuple[int, ...]:
     return tuple(value)
 
 
-class OcpConfig(_Strict):
+class OcpConfig(Strict):
     """Transcription settings."""
 
     intervals: Annotated[int, Field(ge=2, le=5000, strict=True)] = 100
@@ -304,8 +265,8 @@ class OcpConfig(_Strict):
         PlainSerializer(lambda v: v if v == "auto" else list(v)),
     ] = "auto"
     """interval counts solved first, coarsest first, each from the last and the scenario's
-    mesh from the finest (:mod:`cartpend_ocp.solve.ladder`): ``auto`` (with obstacles N / 2, N / 4...
-    while at least 50), a list, or ``[]`` for a single solve"""
+    mesh from the finest (:mod:`~cartpend_ocp.solve.ladder`): ``auto`` (with obstacles N / 2,
+    N / 4... while at least 50), a list, or ``[]`` for a single solve"""
 
     @field_validator("coarse_meshes")
     @classmethod
@@ -327,78 +288,27 @@ class OcpConfig(_Strict):
         return self
 
 
-class SolverConfig(_Strict):
+class SolverConfig(Strict):
     """Ipopt settings; ``ipopt`` holds further options passed through."""
 
     max_iter: Annotated[int, Field(ge=1, le=1_000_000, strict=True)] = 3000
-    tol: Annotated[PositiveFloat, _sane(1e-14, 1.0, "")] = 1.0e-8
+    tol: Annotated[PositiveFloat, sane(1e-14, 1.0, "")] = 1.0e-8
     ipopt: dict[str, Any] = Field(default_factory=dict)
-    time_budget: Annotated[PositiveFloat, _sane(0.1, 1e5, "s")] = 120.0
+    time_budget: Annotated[PositiveFloat, sane(0.1, 1e5, "s")] = 120.0
     """wall time [s] for all attempts together (warm starts, homotopy, coarse mesh,
     refinement); each attempt is also capped by Ipopt's ``max_wall_time``"""
 
     @field_validator("ipopt")
     @classmethod
     def _plain_options(cls, options: dict[str, Any]) -> dict[str, Any]:
-        problems = [line for key, value in options.items() for line in _option_problems(key, value)]
+        problems = [line for key, value in options.items() for line in option_problems(key, value)]
         if problems:
             raise ValueError("; ".join(problems))
         return options
 
 
-def _option_problems(key: Any, value: Any) -> Iterator[str]:
-    """What is wrong with one Ipopt option: a name, and a text, whole or finite number."""
-    if not isinstance(key, str) or not key.isidentifier():
-        yield f"{show(key)} is not an option name"
-    elif isinstance(value, bool) or not isinstance(value, str | int | float):
-        yield f"{key}: expected text or a number, got {show(value)}"
-    elif isinstance(value, float) and not math.isfinite(value):
-        yield f"{key}: must be a finite number, got {show(value)}"
-    elif key == "max_wall_time" and not (isinstance(value, int | float) and value > 0):
-        yield f"max_wall_time: must be a number of seconds > 0, got {show(value)}"
-    elif (refusal := ipopt_refusal(key, value)) is not None:
-        yield f"{key}: {refusal}"
-
-
-@functools.lru_cache(maxsize=512)
-def ipopt_refusal(key: str, value: str | int | float) -> str | None:
-    """Why Ipopt refuses the option ``key: value``, or None if it accepts it.
-
-    Ipopt itself is asked: a solver of a one-variable problem is built with the option (about
-    1 ms), so an unknown name, a value of the wrong type or out of the option's range is
-    refused when the scenario is loaded rather than when its first solve starts.
-    """
-    x = ca.SX.sym("x")
-    options = {"print_level": 0, "sb": "yes", key: value}
-    try:
-        with _quiet_stdout():  # Ipopt prints its complaint and the option's documentation
-            ca.nlpsol("option_check", "ipopt", {"x": x, "f": x**2}, {"ipopt": options})
-    except RuntimeError as err:
-        text = str(err)
-        if "No such IPOPT option" in text:
-            return "no such Ipopt option"
-        if "type mismatch" in text:
-            return f"Ipopt expects another type of value for it, got {show(value)}"
-        return f"Ipopt refuses the value {show(value)} (see Ipopt's options reference)"
-    return None
-
-
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Silence file descriptor 1 (what C libraries print) for the duration."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 # --- the scenario -----------------------------------------------------------------------------
-class Scenario(_Strict):
+class Scenario(Strict):
     """A whole scenario file, resolved: every default filled in."""
 
     name: Annotated[str, Field(strict=True)] = "scenario"
@@ -420,7 +330,7 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _physical(self) -> Scenario:
-        problems = list(_boundary_problems(self.model, self.limits, self.task, self.obstacles))
+        problems = list(boundary_problems(self.model, self.limits, self.task, self.obstacles))
         if problems:
             raise ValueError("; ".join(problems))
         return self
@@ -444,7 +354,7 @@ class Scenario(_Strict):
         return yaml.dump(self.to_dict(), Dumper=YAML_DUMPER, sort_keys=False)
 
 
-def _boundary_problems(
+def boundary_problems(
     model: ModelConfig | None,
     limits: LimitsConfig | None,
     task: TaskConfig | None,
@@ -479,105 +389,3 @@ def _obstacle_problems(
                 f"({obstacle.describe()}), less than the clearance "
                 f"{obstacles.clearance * 1000:g} mm"
             )
-
-
-# --- loading ----------------------------------------------------------------------------------
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; the name defaults to the file's stem.
-
-    A relative ``ocp.warm_start`` path is taken relative to the file and stored absolute.
-
-    Raises
-    ------
-    ScenarioError
-        With one line per problem: missing or unreadable file, bad YAML, bad keys or values.
-    """
-    path = Path(path)
-    data = read_yaml_mapping(path)
-    if "sweep" in data:
-        raise ScenarioError(
-            [f"{path}: sweep: holds several runs; run them with 'cartpend-ocp batch {path}'"]
-        )
-    return parse_scenario(prepare_file_data(data, path))
-
-
-def prepare_file_data(data: dict[str, Any], path: Path) -> dict[str, Any]:
-    """Fill in what depends on the file: the default name and the warm-start path."""
-    data = dict(data)
-    data.setdefault("name", path.stem)
-    ocp = data.get("ocp")
-    if isinstance(ocp, dict) and isinstance(ocp.get("warm_start"), str):
-        ocp = dict(ocp)
-        ocp["warm_start"] = _resolve_warm_start(ocp["warm_start"], path.parent)
-        data["ocp"] = ocp
-    return data
-
-
-def _resolve_warm_start(value: str, base: Path) -> str:
-    if value in WARM_STARTS:
-        return value
-    return str((base / Path(value).expanduser()).resolve())
-
-
-def parse_scenario(data: dict[str, Any]) -> Scenario:
-    """Validate a mapping against the schema; raises :class:`ScenarioError` with every problem."""
-    try:
-        scenario = Scenario.model_validate(data)
-    except ValidationError as err:
-        problems = explain(err, Scenario) + _partial_boundary_problems(data)
-        raise ScenarioError(list(dict.fromkeys(problems))) from None
-    _check_warm_start(scenario)
-    return scenario
-
-
-def _check_warm_start(scenario: Scenario) -> None:
-    """A warm-start CSV must exist and read as a trajectory (header, numbers, times)."""
-    value = scenario.ocp.warm_start
-    if value in WARM_STARTS:
-        return
-    if not Path(value).is_file():
-        raise ScenarioError(
-            [f"ocp.warm_start: {value}: no such file (or use {' or '.join(WARM_STARTS)})"]
-        )
-    try:
-        Trajectory.read_csv(value)
-    except ValueError as err:
-        raise ScenarioError([f"ocp.warm_start: {err}"]) from None
-
-
-def validated(scenario: Scenario | dict[str, Any]) -> Scenario:
-    """``scenario`` checked again (a copy made with ``model_copy(update=...)`` is not).
-
-    For the Python entry points: a mapping is parsed, a :class:`Scenario` re-validated.
-
-    Raises
-    ------
-    ScenarioError
-        One line per problem, naming the key.
-    TypeError
-        For anything else.
-    """
-    if isinstance(scenario, dict):
-        return parse_scenario(scenario)
-    if not isinstance(scenario, Scenario):
-        raise TypeError(f"expected a Scenario or a mapping, got {type(scenario).__name__}")
-    return parse_scenario(scenario.model_dump(mode="python"))
-
-
-def _partial_boundary_problems(data: Any) -> list[str]:
-    """The boundary checks on whichever sections are valid on their own."""
-    if not isinstance(data, dict):
-        return []
-    sections = {
-        "model": ModelConfig,
-        "limits": LimitsConfig,
-        "task": TaskConfig,
-        "obstacles": ObstaclesConfig,
-    }
-    parts = {}
-    for key, schema in sections.items():
-        try:
-            parts[key] = schema.model_validate(data.get(key, {}))
-        except ValidationError:
-            parts[key] = None
-    return list(_boundary_problems(**parts))

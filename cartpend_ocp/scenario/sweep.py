@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.scenario.errors import ScenarioError, in_file, key_path, read_yaml_mapping, show
+from cartpend_ocp.scenario.loading import parse_scenario, prepare_file_data
 from cartpend_ocp.scenario.names import safe_name
-from cartpend_ocp.scenario.schema import Scenario, parse_scenario, prepare_file_data
+from cartpend_ocp.scenario.schema import Scenario
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 _KEY = re.compile(r"^[A-Za-z_]\w*(?:\.\w+|\[\d+\])*$")
@@ -33,7 +34,7 @@ _PART = re.compile(r"(\w+)|\[(\d+)\]")
 
 
 @dataclass(frozen=True)
-class Run:
+class BatchRun:
     """One run of a batch: its directory name, resolved scenario and swept values."""
 
     name: str
@@ -43,7 +44,7 @@ class Run:
     source: Path | None = None
 
 
-def collect_runs(paths: Iterable[str | Path]) -> list[Run]:
+def collect_runs(paths: Iterable[str | Path]) -> list[BatchRun]:
     """The runs of scenario files and folders (each folder's ``*.yaml``/``*.yml``, sorted).
 
     Raises
@@ -52,7 +53,7 @@ def collect_runs(paths: Iterable[str | Path]) -> list[Run]:
         Every problem of every file at once, each line naming its file; also for two runs of
         the same name and for a folder without scenario files.
     """
-    runs: list[Run] = []
+    runs: list[BatchRun] = []
     problems: list[str] = []
     for file in _scenario_files(paths, problems):
         try:
@@ -65,18 +66,18 @@ def collect_runs(paths: Iterable[str | Path]) -> list[Run]:
     return runs
 
 
-def load_runs(path: str | Path) -> list[Run]:
+def load_runs(path: str | Path) -> list[BatchRun]:
     """The runs of one scenario file: one, or the grid of its ``sweep:`` section."""
     path = Path(path)
     data = read_yaml_mapping(path)
     sweep = data.pop("sweep", None)
     data = prepare_file_data(data, path)
     if sweep is None:
-        return [Run(safe_name(str(data["name"])), parse_scenario(data), {}, path)]
+        return [BatchRun(safe_name(str(data["name"])), parse_scenario(data), {}, path)]
     return expand(data, sweep, source=path)
 
 
-def expand(data: dict[str, Any], sweep: Any, source: Path | None = None) -> list[Run]:
+def expand(data: dict[str, Any], sweep: Any, source: Path | None = None) -> list[BatchRun]:
     """The grid of runs of a scenario mapping ``data`` and its ``sweep`` section."""
     keys = _sweep_keys(sweep)
     base_name = str(data.get("name", "scenario"))
@@ -86,7 +87,7 @@ def expand(data: dict[str, Any], sweep: Any, source: Path | None = None) -> list
     for point in points:
         name = run_name(base_name, {labels[k]: v for k, v in point.items()})
         try:
-            runs.append(Run(name, parse_scenario(_apply(data, point, name)), point, source))
+            runs.append(BatchRun(name, parse_scenario(_apply(data, point, name)), point, source))
         except ScenarioError as err:
             problems.append((name, point, err.problems))
     if problems:
@@ -206,7 +207,7 @@ def _scenario_files(paths: Iterable[str | Path], problems: list[str]) -> list[Pa
     return files
 
 
-def _duplicate_names(runs: list[Run]) -> list[str]:
+def _duplicate_names(runs: list[BatchRun]) -> list[str]:
     sources: dict[str, list[str]] = {}
     for run in runs:
         sources.setdefault(run.name, []).append(str(run.source))

@@ -1,4 +1,4 @@
-"""The seed report's analytic three-phase trajectory (``CONTRACT.md`` §1, seed ch. 2).
+"""The seed report's analytic three-phase trajectory (seed ch. 2; ``docs/model.md``).
 
 1. **raise**: from rest at ``theta0`` a constant force ``F1`` (seed Eq. 2.2, written in the
    contract's convention) swings the pendulum to rest at ``theta_t``; simulated until
@@ -41,14 +41,13 @@ import numpy as np
 
 from cartpend_ocp.physics.model import CartPendulum
 from cartpend_ocp.physics.obstacles import Box, Obstacle
-from cartpend_ocp.physics.simulate import integrate_grid, simulate, state_event
+from cartpend_ocp.physics.simulation import integrate_grid, simulate, state_event
 from cartpend_ocp.physics.trajectory import Phase, Trajectory
 from cartpend_ocp.scenario.schema import Scenario
 
 DT = 0.005
-"""Node spacing of the analytic trajectory [s]: each node is one CVODES run from the last
-(about 85 us), so this sets most of the trajectory's cost (29 ms for Kelly's swing-up at 5 ms,
-61 ms at 2 ms); between the nodes its ``sampler`` is exact."""
+"""Node spacing of the analytic trajectory [s]: each node is one CVODES run from the last, so
+this sets most of the trajectory's cost; between the nodes its ``sampler`` is exact."""
 FIGURE_SPACING = 5e-4
 """Spacing [s] of the first samples between the nodes in :func:`figures_of`."""
 DEFAULT_RAISE = math.pi / 4

@@ -13,10 +13,11 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances
+from cartpend_ocp.check.verification import DEFAULT_TOLERANCES, Tolerances
 from cartpend_ocp.nlp.solvers import SolverCache
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import Scenario, validated
+from cartpend_ocp.scenario.loading import validated
+from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.continuation import solve_with_continuation
 from cartpend_ocp.solve.guess import make_guess

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances
+from cartpend_ocp.check.verification import DEFAULT_TOLERANCES, Tolerances
 from cartpend_ocp.nlp.solvers import SolverCache, shared_cache
 from cartpend_ocp.scenario.schema import Scenario
 

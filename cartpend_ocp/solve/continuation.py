@@ -18,7 +18,7 @@ Every attempt is capped by its share of the budget (``max_wall_time``, at most w
 An attempt that converges but fails the dense check between the nodes is refined
 (:mod:`cartpend_ocp.solve.refine`) before the next attempt is tried. Each attempt is recorded
 (:class:`~cartpend_ocp.solve.result.Attempt`); without a verified solution the result is the
-attempt closest to feasible, with its diagnosis (:mod:`cartpend_ocp.check.diagnose`), and the
+attempt closest to feasible, with its diagnosis (:mod:`cartpend_ocp.check.diagnosis`), and the
 status ``infeasible`` when any attempt at the real obstacles ended with Ipopt declaring
 the problem infeasible.
 """
@@ -29,13 +29,13 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 
-from cartpend_ocp.check.diagnose import diagnose, violations
-from cartpend_ocp.check.verify import Tolerances
+from cartpend_ocp.check.diagnosis import diagnose, violations
+from cartpend_ocp.check.verification import Tolerances
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.scenario.schema import GUESS_NAMES, Scenario
 from cartpend_ocp.solve.context import SolveContext
-from cartpend_ocp.solve.guess import GUESS_NAMES, make_guess
+from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.solve.refine import refine
 from cartpend_ocp.solve.result import Attempt, Iterate, Solution
@@ -168,8 +168,8 @@ def _warm(search: Search, guess: Trajectory | str) -> Solution | None:
 def _solve(
     search: Search, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...] = ()
 ) -> Solution | None:
-    """Solve the real scenario from ``start`` by way of ``meshes`` (:mod:`cartpend_ocp.solve.ladder`);
-    refine on a dense failure."""
+    """Solve the real scenario from ``start`` by way of ``meshes`` (the ladder); refine on a
+    dense failure."""
     climb = solve_on_ladder(scenario, start, name, search.context, meshes=meshes)
     search.attempts.extend(climb.attempts())
     solution = climb.solution

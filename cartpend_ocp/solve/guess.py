@@ -29,9 +29,8 @@ from cartpend_ocp.nlp.transcription import (
     separating_lines,
 )
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.scenario.schema import GUESS_NAMES, Scenario
 
-GUESS_NAMES = ("analytic", "pumping", "linear")
 RAISED_WEIGHT = 20.0
 """How strongly :func:`onto_rail` concentrates the cart's travel where the pendulum is raised."""
 PASS_MARGIN = 0.3
@@ -106,7 +105,7 @@ def _guess_grid(trajectory: Trajectory) -> np.ndarray:
 def onto_rail(scenario: Scenario, trajectory: Trajectory) -> Trajectory:
     """Map a raise-and-lower trajectory onto the rail, its angle profile kept.
 
-    The raw analytic cart path runs far off the rail (FINDINGS). Here the angle profile
+    The raw analytic cart path runs far off the rail. Here the angle profile
     ``theta(u)`` (``u`` the fraction of the trajectory's time) is kept and stretched over
     :func:`nominal_duration` (or the trajectory's own duration if that is longer, within
     the duration bounds); the cart moves monotonically from the start to the goal position

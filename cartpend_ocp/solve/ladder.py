@@ -21,9 +21,8 @@ from dataclasses import dataclass, replace
 
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.scenario.schema import GUESS_NAMES, Scenario
 from cartpend_ocp.solve.context import SolveContext
-from cartpend_ocp.solve.guess import GUESS_NAMES
 from cartpend_ocp.solve.result import Attempt, Solution
 from cartpend_ocp.solve.single import converged, solve_problem
 

@@ -1,8 +1,8 @@
 """Local mesh refinement until the trajectory is verified between the nodes too.
 
 Ipopt enforces the dynamics, the rail and the clearance at the collocation and hull points;
-the verification (:mod:`cartpend_ocp.check.verify`) re-integrates every interval and samples the
-collocation polynomial densely. When that dense check fails, :func:`refine` splits each
+the verification (:mod:`~cartpend_ocp.check.verification`) re-integrates every interval and
+samples the collocation polynomial densely. When that dense check fails, :func:`refine` splits each
 offending interval (a defect above tolerance, a rail excursion or a clearance shortfall on
 its dense samples) in two halves, the others untouched. The finer, non-uniform mesh is a new
 :class:`~cartpend_ocp.nlp.transcription.Structure` (``fractions``); the problem is solved warm
@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from cartpend_ocp.check.verify import DEFAULT_TOLERANCES, Tolerances, interval_defects
+from cartpend_ocp.check.verification import DEFAULT_TOLERANCES, Tolerances, interval_defects
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.obstacles import rod_distance
 from cartpend_ocp.physics.trajectory import Trajectory

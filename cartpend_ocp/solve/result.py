@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from cartpend_ocp.check.verify import Verification
+from cartpend_ocp.check.verification import Verification
 from cartpend_ocp.physics.trajectory import Trajectory
 
 
@@ -34,7 +34,7 @@ class Solution:
     iterate : the primal-dual solution, to warm-start a neighbouring run (``iterate=``).
     attempts : every attempt of the continuation, in order.
     diagnosis : without a verified solution, the violated constraints of ``trajectory``
-        ranked worst first, in words (:mod:`cartpend_ocp.check.diagnose`), then hints.
+        ranked worst first, in words (:mod:`cartpend_ocp.check.diagnosis`), then hints.
     fractions : the mesh solved on, each interval's share of ``final_time`` (N,).
     """
 

@@ -3,7 +3,7 @@
 The solver comes from the context's cache (built on first use for the problem and Ipopt
 options) and stops at the context's deadline; its result is unpacked into a trajectory whose
 sampler is the collocation polynomial and checked by the independent verification
-(:mod:`cartpend_ocp.check.verify`). The status is ``solved`` only when Ipopt converged *and*
+(:mod:`cartpend_ocp.check.verification`). The status is ``solved`` only when Ipopt converged *and*
 the verification passed.
 """
 
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from cartpend_ocp.check.verify import Verification, verify
+from cartpend_ocp.check.verification import Verification, verify
 from cartpend_ocp.nlp.solvers import log_size, read_log
 from cartpend_ocp.nlp.transcription import (
     CollocationProblem,

@@ -19,7 +19,9 @@ FUNCTION_TIMERS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "n
 
 
 def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str, Any]:
-    """The body of ``summary.json`` (CONTRACT §3), JSON-ready: plain floats, ``None`` for nan.
+    """The body of ``summary.json`` (``docs/run-directory.md``), JSON-ready.
+
+    Plain floats, ``None`` for nan.
 
     ``analytic`` is an ``AnalyticSolution``, a :class:`Trajectory`, or ``None``; its block
     also lists the trajectory's ``phases`` (``raise``, ``carry``, ``lower``: name, start, end

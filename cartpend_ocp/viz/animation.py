@@ -1,0 +1,378 @@
+"""Animation of a trajectory: cart, rod and bob over the rail among the obstacles.
+
+GIFs are written by Pillow (no external program needed), MP4 with matplotlib's
+:class:`~matplotlib.animation.FFMpegWriter` only where ffmpeg is installed. Frames are spaced
+evenly over the trajectory, ``ceil(duration / speed * fps) + 1`` of them, so the first shows the
+start, the last the final state, and playback at ``fps`` runs at ``speed`` times real time (to
+within a frame).
+
+A GIF's frames are blitted: the static figure (rail, obstacles, paths, legend, axes) is drawn
+once, and each frame restores that background and draws over it only the artists from the first
+moving one on, in the axes' own drawing order, so every frame has the pixels of a full redraw.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from operator import attrgetter
+from pathlib import Path
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.animation import FFMpegWriter, writers
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle as CirclePatch
+from matplotlib.patches import FancyArrowPatch, Rectangle
+from PIL import Image
+
+from cartpend_ocp.physics.dense import dense_times, tabulated
+from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.viz.geometry import bob_path, draw_scene, geometry_limits
+from cartpend_ocp.viz.style import RC, new_figure, trajectory_style
+
+BOB_COLOR = "#e41a1c"
+"""The bob's colour; used by nothing else in the frame, so tests can find the bob by it."""
+BOB_RADIUS = 0.018
+"""Drawn radius of the bob [m]."""
+CART_SIZE = (0.09, 0.045)
+"""Drawn width and height of the cart [m]."""
+FORCE_COLOR = "#1a9850"
+ARROW_LENGTH = 0.25
+"""Arrow length [m] drawn for the trajectory's peak force (the number is in the corner)."""
+
+
+def frame_count(duration: float, speed: float = 1.0, fps: float = 25) -> int:
+    """Number of frames, ``ceil(duration / speed * fps) + 1``."""
+    if speed <= 0 or fps <= 0:
+        raise ValueError(f"speed ({speed:g}) and fps ({fps:g}) must be positive")
+    return math.ceil(duration / speed * fps - 1e-9) + 1
+
+
+def frame_times(trajectory: Trajectory, speed: float = 1.0, fps: float = 25) -> np.ndarray:
+    """Trajectory times [s] shown in the frames, evenly spaced from start to end."""
+    count = frame_count(trajectory.duration, speed, fps)
+    return np.linspace(trajectory.t[0], trajectory.t[-1], count)
+
+
+class Scene:
+    """A figure of the rig that can be moved to any time of a trajectory.
+
+    Parameters
+    ----------
+    scenario : rail, obstacles and the model's rod length.
+    trajectory : the motion shown.
+    others : further trajectories whose bob paths are drawn faintly for comparison.
+    speed : shown in the time stamp when not 1.
+    dpi : resolution; the figure is 9 in wide.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        trajectory: Trajectory,
+        others: Sequence[Trajectory] = (),
+        *,
+        speed: float = 1.0,
+        dpi: float = 100,
+    ):
+        self.scenario = scenario
+        self.trajectory = trajectory
+        self.speed = speed
+        xlim, ylim = geometry_limits(scenario, [trajectory], margin=0.09)
+        aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
+        with mpl.rc_context(RC):
+            self.figure = new_figure(9, 9 * aspect * 0.93 + 1.5, dpi=dpi, layout=None)
+            self.ax: Axes = self.figure.add_subplot()
+            self._build(xlim, ylim, others)
+            self._fit_above_legend()
+        self.decimals = 2
+
+    def _build(self, xlim, ylim, others: Sequence[Trajectory]) -> None:
+        ax = self.ax
+        draw_scene(ax, self.scenario, xlim, ylim)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        for index, other in enumerate(others):
+            style = trajectory_style(other, index + 1)
+            path = bob_path(self.scenario, other.state_at(dense_times(other)))
+            ax.plot(
+                *path.T,
+                color=style["color"],
+                linestyle=style["linestyle"],
+                alpha=0.5,
+                linewidth=1.2,
+                label=f"{style['label']} bob path",
+            )
+        style = trajectory_style(self.trajectory)
+        self._trace_t = dense_times(self.trajectory)
+        self._trace_bob = bob_path(self.scenario, self.trajectory.state_at(self._trace_t))
+        self.trace = ax.plot(
+            [], [], color=style["color"], linewidth=1.8, label=f"{style['label']} bob path so far"
+        )[0]
+        width, height = CART_SIZE
+        self.cart = Rectangle((0, 0), width, height, facecolor="#2b2b2b", zorder=8)
+        ax.add_patch(self.cart)
+        self.rod = ax.plot([], [], color="black", linewidth=2.5, zorder=9)[0]
+        self.bob = CirclePatch(
+            (0, 0), BOB_RADIUS, facecolor=BOB_COLOR, edgecolor=BOB_COLOR, zorder=12, label="bob"
+        )
+        ax.add_patch(self.bob)
+        self.arrow = FancyArrowPatch(
+            (0, 0),
+            (0, 0),
+            arrowstyle="-|>",
+            mutation_scale=18,
+            color=FORCE_COLOR,
+            linewidth=2.5,
+            zorder=10,
+        )
+        ax.add_patch(self.arrow)
+        self.stamp = _corner_text(ax)
+        self.force_text = _corner_text(ax, color=FORCE_COLOR)
+        self.peak_force = max(float(np.max(np.abs(self.trajectory.force))), 1e-9)
+        self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=9)
+        ax.set_title(f"{self.scenario.name}: {style['label']} trajectory")
+
+    def _fit_above_legend(self) -> None:
+        """Lay the axes out in the space the legend (at the bottom) leaves free."""
+        figure = self.figure
+        figure.canvas.draw()
+        legend = figure.legends[0].get_window_extent().height / figure.dpi
+        figure.tight_layout(rect=(0, (legend + 0.1) / figure.get_figheight(), 1, 1))
+
+    def show(self, time: float) -> None:
+        """Move the cart, rod, bob, trace, force arrow and time stamp to ``time`` [s]."""
+        trajectory = self.trajectory
+        state = trajectory.state_at(time)[0]
+        x = state[0]
+        bob = bob_path(self.scenario, state[None, :])[0]
+        width, height = CART_SIZE
+        self.cart.set_xy((x - width / 2, -height / 2))
+        self.rod.set_data([x, bob[0]], [0, bob[1]])
+        self.bob.set_center(tuple(bob))
+        past = self._trace_bob[self._trace_t < time]
+        self.trace.set_data(*np.vstack([past, bob]).T)
+        self._show_force(x, float(trajectory.force_at(time)))
+        elapsed = time - trajectory.t[0]
+        suffix = "" if self.speed == 1 else f"  (speed ×{self.speed:g})"
+        self.stamp.set_text(
+            f"t = {elapsed:.{self.decimals}f} s / {trajectory.duration:.2f} s{suffix}"
+        )
+
+    def _show_force(self, x: float, force: float) -> None:
+        """An arrow from the cart's side along the rail, and the force in the corner."""
+        length = ARROW_LENGTH * force / self.peak_force
+        side = x + math.copysign(CART_SIZE[0] / 2, force)
+        self.arrow.set_positions((side, 0.0), (side + length, 0.0))
+        self.arrow.set_visible(abs(length) > 0.1 * CART_SIZE[0])
+        shown = round(force, 1) + 0.0  # no "-0.0"
+        limit = self.scenario.limits.force
+        self.force_text.set_text(f"\nF = {shown:+.1f} N  (limit ±{limit:g} N)")
+
+    def render(self, time: float) -> np.ndarray:
+        """The frame at ``time`` as an RGBA array (rows from the top), at the figure's dpi."""
+        self.show(time)
+        canvas = self.figure.canvas
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba()).copy()
+
+    def frames(self, times: Sequence[float]) -> Iterator[np.ndarray]:
+        """The frames at ``times`` [s], blitted onto a background drawn once.
+
+        Yields (H, W, 4) RGBA arrays, the same pixels :meth:`render` gives. Each is a view of
+        the canvas, valid until the next one is asked for: copy it to keep it.
+        """
+        canvas = self.figure.canvas
+        overlay = self._overlay()
+        with _animated(overlay):
+            canvas.draw()  # everything but the overlay
+        background = canvas.copy_from_bbox(self.figure.bbox)
+        for time in times:
+            self.show(float(time))
+            canvas.restore_region(background)
+            for artist in overlay:
+                self.ax.draw_artist(artist)
+            yield np.asarray(canvas.buffer_rgba())
+
+    def _overlay(self) -> list[Artist]:
+        """The axes' artists from the first moving one on, in the order the axes draws them.
+
+        Static artists drawn above a moving one (the goal marker above the trace, the spines,
+        the title) are drawn again over it in every frame, as a full redraw would. The figure's
+        legend, below the axes, stays in the background.
+        """
+        moving = (self.trace, self.cart, self.rod, self.bob, self.arrow)
+        moving += (self.stamp, self.force_text)
+        children = [a for a in self.ax.get_children() if a is not self.ax.patch]
+        ordered = sorted(children, key=attrgetter("zorder"))  # stable, as in Axes.draw
+        first = min(ordered.index(artist) for artist in moving)
+        return ordered[first:]
+
+
+def animate(
+    scenario: Scenario,
+    trajectory: Trajectory,
+    path: str | Path,
+    *,
+    speed: float = 1.0,
+    fps: float = 25,
+    others: Sequence[Trajectory] = (),
+    dpi: float = 100,
+) -> Path:
+    """Write an animation of ``trajectory`` to ``path`` (``.gif``, or ``.mp4`` with ffmpeg).
+
+    Parameters
+    ----------
+    scenario : rail, obstacles, model.
+    trajectory : the motion shown.
+    path : output file; its suffix picks the format. Written atomically.
+    speed : playback speed relative to real time (0.5 is half speed).
+    fps : frames per second of playback.
+    others : trajectories whose bob paths are drawn faintly for comparison.
+    dpi : resolution (the figure is 9 in wide).
+
+    Returns
+    -------
+    The path written; it holds :func:`frame_count` frames.
+    """
+    path = Path(path)
+    _check_format(path.suffix.lower())
+    times = frame_times(trajectory, speed, fps)
+    trajectory = tabulated(trajectory, times)  # every frame's state in one evaluation
+    scene = Scene(scenario, trajectory, others, speed=speed, dpi=dpi)
+    scene.decimals = _decimals(times)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    if path.suffix.lower() == ".gif":
+        _write_gif(scene, times, partial, fps)
+    else:
+        _write_mp4(scene, times, partial, fps)
+    os.replace(partial, path)
+    return path
+
+
+def ffmpeg_available() -> bool:
+    """True where matplotlib finds an ffmpeg executable."""
+    return writers.is_available("ffmpeg")
+
+
+def _check_format(suffix: str) -> None:
+    if suffix == ".mp4" and not ffmpeg_available():
+        raise RuntimeError("mp4 needs ffmpeg, which is not installed; use --format gif")
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"unknown animation format '{suffix}': use .gif or .mp4")
+
+
+def _write_gif(scene: Scene, times: np.ndarray, path: Path, fps: float) -> None:
+    """The blitted frames as a looping GIF, each shown ``1 / fps`` s (whole milliseconds).
+
+    All frames share one palette (:class:`_Palette`), made from the first, middle and last.
+    """
+    samples = [np.array(frame) for frame in scene.frames(times[[0, times.size // 2, -1]])]
+    palette = _Palette(samples)
+    images = [palette.image(pixels) for pixels in scene.frames(times)]
+    images[0].save(
+        path,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=int(1000 / fps),
+        loop=0,
+    )
+
+
+class _Palette:
+    """One 256-colour palette for every frame, and each pixel's nearest colour in it.
+
+    The palette is Pillow's median cut of sample frames (what Pillow would make of a single
+    frame). Pixels are mapped through a table over all 2**24 colours (32 MB), filled in as
+    colours turn up (a few thousand in a whole animation): a frame costs a lookup, not a
+    quantization, and the static background keeps its palette indices from frame to frame, so
+    each GIF frame stores only the part that moved.
+
+    Parameters
+    ----------
+    samples : (H, W, 4) RGBA frames (their alpha is ignored).
+    """
+
+    UNKNOWN = 256
+
+    def __init__(self, samples: Sequence[np.ndarray]):
+        mosaic = Image.fromarray(np.vstack([sample[..., :3] for sample in samples]))
+        self.flat = mosaic.convert("P", palette=Image.Palette.ADAPTIVE).getpalette()
+        self.colours = np.array(self.flat, dtype=np.int64).reshape(-1, 3)
+        self._table = np.full(1 << 24, self.UNKNOWN, dtype=np.uint16)
+
+    def image(self, rgba: np.ndarray) -> Image.Image:
+        """The (H, W, 4) RGBA frame as a palette image."""
+        keys = rgba.view("<u4")[..., 0] & 0xFFFFFF  # r + g << 8 + b << 16
+        index = self._table[keys]
+        unknown = index == self.UNKNOWN
+        if unknown.any():
+            self._learn(np.unique(keys[unknown]))
+            index = self._table[keys]
+        height, width = index.shape
+        image = Image.frombytes("P", (width, height), index.astype(np.uint8).tobytes())
+        image.putpalette(self.flat)
+        return image
+
+    def _learn(self, keys: np.ndarray) -> None:
+        """Enter the nearest palette colour (least squared RGB distance) of each new colour."""
+        rgb = np.column_stack([keys & 0xFF, (keys >> 8) & 0xFF, keys >> 16]).astype(np.int64)
+        colours = self.colours
+        distance = (colours**2).sum(axis=1) - 2 * rgb @ colours.T  # less |rgb|^2, per row
+        self._table[keys] = distance.argmin(axis=1)
+
+
+def _write_mp4(scene: Scene, times: np.ndarray, path: Path, fps: float) -> None:
+    """Every frame drawn in full and piped to ffmpeg by matplotlib."""
+    writer = FFMpegWriter(fps=fps)
+    with writer.saving(scene.figure, str(path), scene.figure.dpi):
+        for time in times:
+            scene.show(float(time))
+            writer.grab_frame()
+
+
+@contextmanager
+def _animated(artists: Sequence[Artist]) -> Iterator[None]:
+    """Leave ``artists`` out of ``canvas.draw()`` inside the block."""
+    before = [artist.get_animated() for artist in artists]
+    for artist in artists:
+        artist.set_animated(True)
+    try:
+        yield
+    finally:
+        for artist, animated in zip(artists, before, strict=True):
+            artist.set_animated(animated)
+
+
+def _decimals(times: np.ndarray) -> int:
+    """Decimals of the time stamp that tell consecutive frames apart.
+
+    Pillow merges identical consecutive GIF frames, so every frame must differ somewhere.
+    """
+    if times.size < 2:
+        return 2
+    step = float(times[1] - times[0])
+    return max(2, math.ceil(-math.log10(step) - 1e-12))
+
+
+def _corner_text(ax, **style):
+    """An empty text in the axes' upper left corner, monospaced, above the moving parts."""
+    return ax.text(
+        0.01,
+        0.97,
+        "",
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        fontsize=12,
+        family="monospace",
+        zorder=11,
+        **style,
+    )

@@ -1,0 +1,107 @@
+"""CI: analytic against optimal on every shipped scenario, and a report of what CI saw.
+
+The shipped scenarios (``configs/*.yaml``) are solved through the command line
+(``cartpend-ocp batch``, two workers) into ``REPORT_DIR/runs``; ``REPORT_DIR/report.md`` holds
+the table and the pictures. ``REPORT_DIR`` is ``$CARTPEND_REPORT_DIR`` or ``report/`` at the
+repository root. The report is written before anything is asserted, so a failing CI run
+leaves the evidence behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+from pictures_support import ROOT, assert_real_image
+
+from cartpend_ocp.check.verification import DEFAULT_TOLERANCES as TOL
+from cartpend_ocp.cli.main import main
+from cartpend_ocp.runs.report import violations, write_report
+from cartpend_ocp.scenario.names import safe_name
+from cartpend_ocp.scenario.loading import load_scenario
+
+SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
+LIMIT_TOLERANCE = {"rail": TOL.rail, "clearance": TOL.clearance, "force": TOL.force}
+"""Excess over a limit still counted as within it: the verification's own tolerances."""
+
+pytestmark = pytest.mark.slow
+
+
+def report_dir() -> Path:
+    """Where CI writes ``report.md`` and the run directories."""
+    return Path(os.environ.get("CARTPEND_REPORT_DIR", ROOT / "report"))
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, Path]:
+    """Run directory of each shipped scenario, by file stem, after solving them all."""
+    out = report_dir() / "runs"
+    shutil.rmtree(out, ignore_errors=True)
+    argv = ["batch", *map(str, SHIPPED), "--out", str(out), "--workers", "2", "--no-progress"]
+    main(argv)
+    found = {f.stem: out / safe_name(load_scenario(f).name) for f in SHIPPED}
+    write_report(
+        [d for d in found.values() if (d / "summary.json").exists()], report_dir() / "report.md"
+    )
+    return found
+
+
+def summary_of(runs: dict[str, Path], stem: str) -> dict:
+    path = runs[stem] / "summary.json"
+    assert path.exists(), f"{stem}: no run directory written"
+    return json.loads(path.read_text())
+
+
+@pytest.mark.parametrize("config", SHIPPED, ids=lambda p: p.stem)
+def test_optimum_is_verified_and_within_limits(runs, config):
+    summary = summary_of(runs, config.stem)
+    assert summary["status"] == "solved", summary.get("message")
+    assert summary["verification"]["passed"], summary["verification"]["problems"]
+    excess = violations(load_scenario(runs[config.stem] / "config.yaml"), summary)
+    for limit, amount in excess.items():
+        assert amount <= LIMIT_TOLERANCE[limit], f"{limit} exceeded by {amount:.3g}"
+
+
+@pytest.mark.parametrize("config", SHIPPED, ids=lambda p: p.stem)
+def test_optimum_no_worse_than_a_feasible_analytic_trajectory(runs, config):
+    summary = summary_of(runs, config.stem)
+    analytic = summary["analytic"]
+    if not analytic["feasible"]:
+        pytest.skip("the analytic trajectory is infeasible here: nothing to beat")
+    assert summary["objective"] <= analytic["objective"] * (1 + 1e-9), (
+        f"optimal {summary['objective']:.6g} > analytic {analytic['objective']:.6g}"
+    )
+
+
+def test_some_shipped_scenario_has_a_feasible_analytic_trajectory(runs):
+    feasible = [s for s in runs if summary_of(runs, s)["analytic"]["feasible"]]
+    assert feasible, "no scenario exercises the objective comparison"
+
+
+@pytest.mark.parametrize("config", SHIPPED, ids=lambda p: p.stem)
+def test_analytic_violations_reported_as_numbers(runs, config):
+    analytic = summary_of(runs, config.stem)["analytic"]
+    amounts = analytic["violations"]
+    assert set(amounts) >= {"rail", "force", "clearance"}
+    for name, amount in amounts.items():
+        assert isinstance(amount, int | float) and math.isfinite(amount) and amount >= 0, name
+    over = [k for k in LIMIT_TOLERANCE if amounts[k] > LIMIT_TOLERANCE[k]]
+    if over:
+        assert not analytic["feasible"], f"feasible although {over} exceeded"
+
+
+def test_report_has_two_rows_per_scenario_and_real_pictures(runs):
+    text = (report_dir() / "report.md").read_text()
+    for stem in runs:
+        name = summary_of(runs, stem)["name"]
+        rows = [line for line in text.splitlines() if line.startswith(f"| {name} |")]
+        assert [row.split(" | ")[1] for row in rows] == ["optimal", "analytic"], name
+    links = re.findall(r"!\[[^]]*\]\(([^)]+\.png)\)", text)
+    assert len(links) == 3 * len(runs)
+    for link in links:
+        assert_real_image(report_dir() / link)
