@@ -14,6 +14,7 @@ most of the horizon, a duration at its bound.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,7 +100,7 @@ def hints(scenario: Scenario, trajectory: Trajectory) -> list[str]:
     return []
 
 
-def _dynamics(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
+def _dynamics(scenario: Scenario, trajectory: Trajectory, tol: Tolerances) -> Iterator[Violation]:
     model = scenario.model.to_model()
     s0, F, h = trajectory.states[:-1], trajectory.force[:-1], np.diff(trajectory.t)
     errors = np.abs(integrate_intervals(model, s0, F, h) - trajectory.states[1:])
@@ -119,7 +120,9 @@ def _dynamics(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
     )
 
 
-def _rail(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Tolerances):
+def _rail(
+    scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Tolerances
+) -> Iterator[Violation]:
     low, high = scenario.limits.rail
     x = dense[:, 0]
     excursion = np.maximum(low - x, x - high)
@@ -135,7 +138,7 @@ def _rail(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Toleran
     )
 
 
-def _force(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
+def _force(scenario: Scenario, trajectory: Trajectory, tol: Tolerances) -> Iterator[Violation]:
     limit = scenario.limits.force
     excess = np.abs(trajectory.force) - limit
     k = int(np.argmax(excess))
@@ -149,7 +152,9 @@ def _force(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
     )
 
 
-def _obstacles(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Tolerances):
+def _obstacles(
+    scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: Tolerances
+) -> Iterator[Violation]:
     clearance, length = scenario.obstacles.clearance, scenario.model.rod_length
     for index, obstacle in enumerate(scenario.obstacles.shapes(), start=1):
         distance = rod_distance(obstacle, length, dense)
@@ -173,7 +178,7 @@ def _obstacles(scenario: Scenario, times: np.ndarray, dense: np.ndarray, tol: To
         )
 
 
-def _boundary(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
+def _boundary(scenario: Scenario, trajectory: Trajectory, tol: Tolerances) -> Iterator[Violation]:
     for which, state, actual in (
         ("start", scenario.task.start, trajectory.initial),
         ("goal", scenario.task.goal, trajectory.final),
@@ -189,7 +194,7 @@ def _boundary(scenario: Scenario, trajectory: Trajectory, tol: Tolerances):
                 )
 
 
-def _duration(scenario: Scenario, trajectory: Trajectory):
+def _duration(scenario: Scenario, trajectory: Trajectory) -> Iterator[Violation]:
     duration, T = scenario.task.duration, trajectory.duration
     excess = max(duration.min - T, T - duration.max)
     if excess > 1e-9:

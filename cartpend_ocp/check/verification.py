@@ -9,6 +9,7 @@ and the rail, the force limit and the exact rod-obstacle distance are checked th
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -145,7 +146,7 @@ def boundary_error(scenario: Scenario, trajectory: Trajectory) -> float:
     return float(max(errors))
 
 
-def _problems(scenario: Scenario, fig: dict[str, float], tol: Tolerances):
+def _problems(scenario: Scenario, fig: dict[str, float], tol: Tolerances) -> Iterator[str]:
     limits, task = scenario.limits, scenario.task
     if not fig["max_defect"] <= tol.defect:
         yield f"interval defect {fig['max_defect']:.3g} exceeds {tol.defect:g}"

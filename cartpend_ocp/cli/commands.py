@@ -39,7 +39,7 @@ PROG = "cartpend-ocp"
 class BadInputError(Exception):
     """Input refused before anything is written; ``problems`` holds one line each."""
 
-    def __init__(self, problems: Sequence[str]):
+    def __init__(self, problems: Sequence[str]) -> None:
         self.problems = list(problems)
         super().__init__("\n".join(self.problems))
 
@@ -144,8 +144,11 @@ def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
 
 # --- batch ---------------------------------------------------------------------------------------
 def batch(args: argparse.Namespace) -> int:
-    """``batch FILE|DIR ... [--workers N] [--scheduler ADDRESS] [--warm-start own|neighbour]
-    [--chain-length N] [--out DIR] ...``."""
+    """``batch FILE|DIR ...``: many runs into ``--out``.
+
+    Options: ``--workers N``, ``--scheduler ADDRESS``, ``--warm-start own|neighbour``,
+    ``--chain-length N``, ``--out DIR`` and more (``cartpend-ocp batch --help``).
+    """
     from cartpend_ocp.runs.batch import run_batch
     from cartpend_ocp.runs.plan import SchedulerError
     from cartpend_ocp.scenario.sweep import collect_runs

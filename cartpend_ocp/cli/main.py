@@ -63,6 +63,10 @@ def _version() -> str:
         return "unknown"
 
 
+Subparsers = Any
+"""``argparse``'s subparsers action (its class is private)."""
+
+
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
@@ -93,7 +97,9 @@ def _examples(*lines: str) -> str:
     return "examples:\n" + "\n".join(f"  {PROG} {line}" for line in lines)
 
 
-def _command(commands, name: str, help: str, examples: Sequence[str], run: Callable):
+def _command(
+    commands: Subparsers, name: str, help: str, examples: Sequence[str], run: Callable
+) -> argparse.ArgumentParser:
     sub = commands.add_parser(
         name,
         help=help,
@@ -105,7 +111,7 @@ def _command(commands, name: str, help: str, examples: Sequence[str], run: Calla
     return sub
 
 
-def _add_solve(commands) -> None:
+def _add_solve(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "solve",
@@ -133,7 +139,7 @@ def _add_solve(commands) -> None:
     _add_json(sub)
 
 
-def _add_analytic(commands) -> None:
+def _add_analytic(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "analytic",
@@ -146,7 +152,7 @@ def _add_analytic(commands) -> None:
     _add_json(sub)
 
 
-def _add_batch(commands) -> None:
+def _add_batch(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "batch",
@@ -187,7 +193,7 @@ def _add_batch(commands) -> None:
     _add_json(sub)
 
 
-def _add_plot(commands) -> None:
+def _add_plot(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "plot",
@@ -198,7 +204,7 @@ def _add_plot(commands) -> None:
     sub.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory")
 
 
-def _add_animate(commands) -> None:
+def _add_animate(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "animate",
@@ -212,7 +218,7 @@ def _add_animate(commands) -> None:
     sub.add_argument("--format", choices=("gif", "mp4"), default="gif", help="(default gif)")
 
 
-def _add_portrait(commands) -> None:
+def _add_portrait(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "portrait",
@@ -236,10 +242,10 @@ def _add_portrait(commands) -> None:
     sub.add_argument("--out", type=Path, metavar="PATH", help="PNG (default <name>-portrait.png)")
 
 
-def _add_out(sub) -> None:
+def _add_out(sub: argparse.ArgumentParser) -> None:
     help = "output folder (default: runs)"
     sub.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help=help)
 
 
-def _add_json(sub) -> None:
+def _add_json(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--json", action="store_true", help="print JSON for scripts instead")

@@ -131,7 +131,7 @@ def _why(outcome: Any) -> str:
 class BatchProgress:
     """A tqdm bar on stderr (runs done, failed, time left) and one line per finished run."""
 
-    def __init__(self, out: Path, enabled: bool = True):
+    def __init__(self, out: Path, enabled: bool = True) -> None:
         self.out, self.enabled = out, enabled
         self.bar = None
         self.solved = self.failed = 0

@@ -65,8 +65,10 @@ def compiled_functions(problem: CollocationProblem) -> tuple[dict[str, ca.Functi
 
 
 def _index_key(structure: Structure) -> str:
-    """What a structure's compiled code depends on, hashed: the structure, CasADi's version,
-    the compiler flags and the package's own sources."""
+    """What a structure's compiled code depends on, hashed.
+
+    The structure, CasADi's version, the compiler flags and the package's own sources.
+    """
     text = json.dumps([repr(structure), ca.__version__, COMPILE_FLAGS, _sources_digest()])
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 

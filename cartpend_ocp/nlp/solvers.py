@@ -100,7 +100,7 @@ class Deadline(ca.Callback):
     nx, ng, np_ : sizes of the NLP's variables, constraints and parameters.
     """
 
-    def __init__(self, nx: int, ng: int, np_: int):
+    def __init__(self, nx: int, ng: int, np_: int) -> None:
         ca.Callback.__init__(self)
         self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
         self.until = float("inf")
@@ -139,7 +139,7 @@ class SolverCache:
         dropped from the cache and built again counts twice).
     """
 
-    def __init__(self, size: int = 16):
+    def __init__(self, size: int = 16) -> None:
         self.size = size
         self.builds: Counter[tuple] = Counter()
         self._problems: OrderedDict[Structure, CollocationProblem] = OrderedDict()
@@ -183,8 +183,10 @@ class SolverCache:
 
 @functools.cache
 def shared_cache() -> SolverCache:
-    """The solver cache of this process, for callers that pass none; cleared at exit (which
-    removes its solvers' Ipopt log files)."""
+    """The solver cache of this process, for callers that pass none.
+
+    Cleared at exit (which removes its solvers' Ipopt log files).
+    """
     cache = SolverCache()
     atexit.register(cache.clear)
     return cache

@@ -162,8 +162,10 @@ class Structure:
         return kind == "box" and self.separation == "dual"
 
     def line_width(self, kind: str) -> int:
-        """Line variables per interval of an obstacle of ``kind``: ``(a_x, a_y, b)``, or the
-        four face multipliers of a box in the dual form."""
+        """Line variables per interval of an obstacle of ``kind``.
+
+        ``(a_x, a_y, b)``, or the four face multipliers of a box in the dual form.
+        """
         return 4 if self.dual(kind) else 3
 
     @property
@@ -238,7 +240,7 @@ class CollocationProblem:
     (:mod:`cartpend_ocp.nlp.derivatives`).
     """
 
-    def __init__(self, structure: Structure):
+    def __init__(self, structure: Structure) -> None:
         start = time.perf_counter()
         self.structure = structure
         self._build()
@@ -508,8 +510,11 @@ def _obstacle_numbers(obstacle: Obstacle) -> tuple[float, float, float, float]:
 
 
 def _dual_offset(lam: ca.SX, geo: ca.SX) -> ca.SX:
-    """``-lam . q`` for the box ``A z <= q``, ``A = (e_x, -e_x, e_y, -e_y)``,
-    ``q = (x_max, -x_min, y_max, -y_min)``; ``geo = (x_min, x_max, y_min, y_max)``."""
+    """``-lam . q`` for the box ``A z <= q``.
+
+    ``A = (e_x, -e_x, e_y, -e_y)``, ``q = (x_max, -x_min, y_max, -y_min)``; ``geo = (x_min, x_max,
+    y_min, y_max)``.
+    """
     return -(lam[0] * geo[1] - lam[1] * geo[0] + lam[2] * geo[3] - lam[3] * geo[2])
 
 

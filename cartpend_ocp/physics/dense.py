@@ -56,12 +56,13 @@ class TableSampler:
     fallback : the interpolant asked for every time not in ``times`` (in one call).
     """
 
-    def __init__(self, times: np.ndarray, states: np.ndarray, fallback: StateSampler):
+    def __init__(self, times: np.ndarray, states: np.ndarray, fallback: StateSampler) -> None:
         self.times = np.asarray(times, dtype=float)
         self.states = np.asarray(states, dtype=float).reshape(self.times.size, 4)
         self.fallback = fallback
 
     def __call__(self, times: np.ndarray) -> np.ndarray:
+        """States (K, 4) at ``times`` (K,) [s]."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
         idx = np.clip(np.searchsorted(self.times, times), 0, self.times.size - 1)
         hit = self.times[idx] == times

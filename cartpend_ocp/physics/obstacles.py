@@ -93,7 +93,9 @@ def rod_distance(obstacle: Obstacle, bob_length: float, states: np.ndarray) -> n
     return segment_distance(obstacle, (x, np.zeros_like(x)), bob)
 
 
-def _closest_parameter(x0, y0, x1, y1, cx, cy) -> np.ndarray:
+def _closest_parameter(
+    x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarray, cx: float, cy: float
+) -> np.ndarray:
     """Parameter ``u in [0, 1]`` of the segment point closest to ``(cx, cy)``."""
     ex, ey = x1 - x0, y1 - y0
     length2 = ex**2 + ey**2
@@ -102,7 +104,9 @@ def _closest_parameter(x0, y0, x1, y1, cx, cy) -> np.ndarray:
     return np.clip(np.where(length2 > 0, u, 0.0), 0.0, 1.0)
 
 
-def _box_along(box: Box, x0, y0, x1, y1) -> np.ndarray:
+def _box_along(
+    box: Box, x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarray
+) -> np.ndarray:
     """Least signed distance to ``box`` along segments, exact.
 
     The signed distance to a convex set is convex along a segment, and for a box it is, piece
@@ -128,8 +132,10 @@ def _box_along(box: Box, x0, y0, x1, y1) -> np.ndarray:
 
 
 def _crossing(start: np.ndarray, step: np.ndarray, value: float) -> np.ndarray:
-    """Parameter ``u in [0, 1]`` where ``start + u step`` equals ``value`` (0 if it never
-    does on the segment: the ends are candidates anyway)."""
+    """Parameter ``u in [0, 1]`` where ``start + u step`` equals ``value``.
+
+    0 if it never does on the segment: the ends are candidates anyway.
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
         u = (value - start) / step
     return np.where(np.isfinite(u) & (u >= 0.0) & (u <= 1.0), u, 0.0)

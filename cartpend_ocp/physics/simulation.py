@@ -56,8 +56,10 @@ Stepper = Callable[[float, np.ndarray, float], np.ndarray]
 # --- one interval of constant force ---------------------------------------------------------
 @lru_cache(maxsize=32)
 def unit_time_ode(model: CartPendulum) -> dict[str, ca.SX]:
-    """The ODE ``ds/dtau = h f(s, F)`` over unit time with ``p = [F, h]``, as CasADi's
-    integrator takes it (``x``, ``p``, ``ode``): derived once per model."""
+    """The ODE ``ds/dtau = h f(s, F)`` over unit time with ``p = [F, h]``.
+
+    As CasADi's integrator takes it (``x``, ``p``, ``ode``): derived once per model.
+    """
     s, p = ca.SX.sym("s", 4), ca.SX.sym("p", 2)
     return {"x": s, "p": p, "ode": p[1] * model.rhs(s, p[0])}
 
@@ -105,8 +107,10 @@ def _memory(model: CartPendulum) -> dict[bytes, np.ndarray]:
 
 
 def _remember(model: CartPendulum, keys: list[bytes], ends: np.ndarray) -> None:
-    """Store interval ends (K, 4) under their keys, forgetting the oldest beyond
-    :data:`MEMORY`."""
+    """Store interval ends (K, 4) under their keys.
+
+    Forgetting the oldest beyond :data:`MEMORY`.
+    """
     memory = _memory(model)
     memory.update(zip(keys, ends, strict=True))
     while len(memory) > MEMORY:
@@ -121,8 +125,9 @@ def forget() -> None:
 def integrate_grid(
     model: CartPendulum, s0: np.ndarray, force: float, times: np.ndarray
 ) -> np.ndarray:
-    """States (K, 4) at ``times[1:]`` [s] from ``s0`` (4,) at ``times[0]`` under a constant
-    ``force`` [N]: one CVODES run with the later times as its output grid.
+    """States (K, 4) at ``times[1:]`` [s] under a constant ``force`` [N].
+
+    From ``s0`` (4,) at ``times[0]``: one CVODES run with the later times as its output grid.
 
     ``times`` (K + 1,) must increase strictly. The integrator is built for the grid (about
     half a millisecond), so this pays from a few dozen times on.
@@ -143,8 +148,9 @@ def _chained(model: CartPendulum, steps: int) -> ca.Function:
 
 
 def cvodes_options() -> dict[str, Any]:
-    """Options of every CVODES integration (here, in dense and portrait): tolerances, step cap
-    and the Adams method.
+    """Options of every CVODES integration (here, in dense and portrait).
+
+    Tolerances, step cap and the Adams method.
 
     The pendulum is not stiff, and at these tolerances the Adams method (orders up to 12)
     takes far fewer steps than CVODES' default BDF (up to 5), also with smoothed Coulomb
@@ -186,8 +192,10 @@ class Event:
 def state_event(
     component: str, value: float = 0.0, *, direction: int = 0, terminal: bool = True
 ) -> Event:
-    """Event: the state ``component`` (``"x"``, ``"theta"``, ``"dx"``, ``"dtheta"``) crosses
-    ``value`` (in that component's SI unit)."""
+    """Event: the state ``component`` crosses ``value``.
+
+    ``component`` is ``"x"``, ``"theta"``, ``"dx"`` or ``"dtheta"``; ``value`` is in its SI unit.
+    """
     index = STATE_NAMES.index(component)
     return Event(
         name=f"{component}={value:g}",
@@ -295,7 +303,7 @@ def _callable_stepper(model: CartPendulum, force: Callable) -> Stepper:
 class _ForceCallback(ca.Callback):
     """A Python force law ``force(t, s)`` as a CasADi function (finite-difference derivatives)."""
 
-    def __init__(self, law: Callable[[float, np.ndarray], float]):
+    def __init__(self, law: Callable[[float, np.ndarray], float]) -> None:
         ca.Callback.__init__(self)
         self._law = law
         self.construct("force_law", {"enable_fd": True})
@@ -379,8 +387,10 @@ def simulate(
 
 
 def _runs(grid: np.ndarray, signal: _Signal) -> list[np.ndarray]:
-    """The output grid cut into runs of at most :data:`RUN_STEPS` steps, each with its
-    first time, within which a piecewise-constant force does not change."""
+    """The output grid cut into runs of at most :data:`RUN_STEPS` steps.
+
+    Each with its first time, within which a piecewise-constant force does not change.
+    """
     cuts = {0, grid.size - 1}
     if signal.held is not None:
         held = signal.held(grid[:-1])
@@ -396,9 +406,12 @@ def _runs(grid: np.ndarray, signal: _Signal) -> list[np.ndarray]:
 def _advance(
     model: CartPendulum, signal: _Signal, run: np.ndarray, s: np.ndarray
 ) -> Iterator[np.ndarray]:
-    """States (4,) at ``run[1:]`` from ``s`` at ``run[0]``, each step integrated from the one
-    before: under a held force chained in one call, else (or when CVODES gives up within the
-    run) one at a time, so that a failure surfaces only after the steps before it."""
+    """States (4,) at ``run[1:]`` from ``s`` at ``run[0]``.
+
+    Each step integrated from the one before: under a held force chained in one call, else (or when
+    CVODES gives up within the run) one at a time, so that a failure surfaces only after the steps
+    before it.
+    """
     if signal.held is not None:
         ends = _chain(model, float(signal.held(run[:1])[0]), run, s)
         if ends is not None:
@@ -407,8 +420,10 @@ def _advance(
 
 
 def _chain(model: CartPendulum, force: float, run: np.ndarray, s: np.ndarray) -> np.ndarray | None:
-    """The steps of :func:`_advance` under a constant force in one CasADi call, remembered
-    for :func:`integrate_intervals`; None when CVODES gave up."""
+    """The steps of :func:`_advance` under a constant force in one CasADi call.
+
+    Remembered for :func:`integrate_intervals`; None when CVODES gave up.
+    """
     h = np.diff(run)
     forces = np.full(h.size, force)
     try:
@@ -434,8 +449,10 @@ def _record(
     block: Iterator[np.ndarray],
     into: tuple[list, list, list],
 ) -> EventHit | None:
-    """Append the run's nodes and the events crossed on the way to ``into`` (times, states,
-    hits), up to the first terminal event, which is returned (its node is not appended)."""
+    """Append the run's nodes and the events crossed on the way to ``into`` (times, states, hits).
+
+    Up to the first terminal event, which is returned (its node is not appended).
+    """
     times, states, hits = into
     for t_next, s_next in zip(run_times, block, strict=True):
         found = _events_in_step(step, events, times[-1], states[-1], t_next, s_next)
@@ -449,8 +466,10 @@ def _record(
 
 
 def _output_grid(t0: float, t_end: float, dt_out: float, jumps: np.ndarray) -> np.ndarray:
-    """Uniform grid from ``t0`` to ``t_end`` plus the force's jump times inside it; a grid
-    point within 1e-12 s of a jump gives way to the jump."""
+    """Uniform grid from ``t0`` to ``t_end`` plus the force's jump times inside it.
+
+    A grid point within 1e-12 s of a jump gives way to the jump.
+    """
     if not t_end > t0 or not dt_out > 0:
         raise ValueError(f"simulate: need t_end > t0 and dt_out > 0 (got {t0}, {t_end}, {dt_out})")
     count = max(1, int(np.ceil((t_end - t0) / dt_out - 1e-9)))
@@ -478,8 +497,10 @@ def _events_in_step(
     t_next: float,
     s_next: np.ndarray,
 ) -> list[EventHit]:
-    """Events crossed between ``(t, s)`` and ``(t_next, s_next)``, located and time-ordered;
-    only those up to the first terminal one."""
+    """Events crossed between ``(t, s)`` and ``(t_next, s_next)``, located and time-ordered.
+
+    Only those up to the first terminal one.
+    """
     hits = []
     for event in events:
         before, after = event.function(t, s), event.function(t_next, s_next)

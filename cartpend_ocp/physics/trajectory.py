@@ -114,10 +114,12 @@ class Trajectory:
         return _hermite(self.t, self.states, times)
 
     def least_over(self, function: Callable[[np.ndarray], np.ndarray], times: np.ndarray) -> float:
-        """Least of ``function(states (K, 4)) -> (K,)`` along the trajectory: on ``times``
-        (increasing), then every 1/:data:`REFINE` of the steps on either side of the least
-        sample. A rod's distance to a box has kinks in time, so a grid alone misses a little
-        of the least clearance, in proportion to its spacing."""
+        """Least of ``function(states (K, 4)) -> (K,)`` along the trajectory.
+
+        On ``times`` (increasing), then every 1/:data:`REFINE` of the steps on either side of the
+        least sample. A rod's distance to a box has kinks in time, so a grid alone misses a little
+        of the least clearance, in proportion to its spacing.
+        """
         times = np.asarray(times, dtype=float)
         values = function(self.state_at(times))
         k = int(np.argmin(values))
@@ -125,9 +127,11 @@ class Trajectory:
         return float(min(values[k], np.min(function(self.state_at(around)))))
 
     def least_clearance(self, obstacles: tuple, rod_length: float, times: np.ndarray) -> float:
-        """Least signed distance [m] of the rod (pivot to bob, ``rod_length`` [m]) to any of
-        ``obstacles`` (:mod:`~cartpend_ocp.physics.obstacles`) by :meth:`least_over`; inf
-        without any."""
+        """Least signed distance [m] of the rod to any of ``obstacles``, inf without any.
+
+        The rod runs from the pivot to the bob (``rod_length`` [m]); the least is found by
+        :meth:`least_over`.
+        """
         return min(
             (
                 self.least_over(lambda s, o=o: rod_distance(o, rod_length, s), times)
@@ -137,8 +141,10 @@ class Trajectory:
         )
 
     def least_rail_margin(self, rail: tuple[float, float], times: np.ndarray) -> float:
-        """Least distance [m] of the cart inside ``rail`` by :meth:`least_over`; negative by
-        the largest excursion."""
+        """Least distance [m] of the cart inside ``rail`` by :meth:`least_over`.
+
+        Negative by the largest excursion.
+        """
         lo, hi = rail
         return self.least_over(lambda s: np.minimum(s[:, 0] - lo, hi - s[:, 0]), times)
 

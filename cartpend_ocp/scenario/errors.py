@@ -17,7 +17,7 @@ from pydantic import BaseModel, ValidationError
 class ScenarioError(ValueError):
     """Bad scenario input; ``problems`` holds one line per problem."""
 
-    def __init__(self, problems: list[str]):
+    def __init__(self, problems: list[str]) -> None:
         self.problems = problems
         super().__init__("\n".join(problems))
 

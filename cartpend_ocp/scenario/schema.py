@@ -270,7 +270,9 @@ class OcpConfig(Strict):
 
     @field_validator("coarse_meshes")
     @classmethod
-    def _below_intervals(cls, meshes: str | tuple[int, ...], info: ValidationInfo):
+    def _below_intervals(
+        cls, meshes: str | tuple[int, ...], info: ValidationInfo
+    ) -> str | tuple[int, ...]:
         intervals = info.data.get("intervals")
         if meshes != "auto" and intervals is not None and any(n >= intervals for n in meshes):
             raise ValueError(f"{list(meshes)} must all be below ocp.intervals ({intervals})")
@@ -336,8 +338,9 @@ class Scenario(Strict):
         return self
 
     def with_changes(self, **sections: dict[str, Any]) -> Scenario:
-        """A copy with some settings of some sections changed, e.g.
-        ``scenario.with_changes(ocp={"intervals": 50}, solver={"max_iter": 100})``.
+        """A copy with some settings of some sections changed.
+
+        E.g. ``scenario.with_changes(ocp={"intervals": 50}, solver={"max_iter": 100})``.
 
         For the package's own derived scenarios (coarser meshes, other solver settings): the
         values are taken as given, not validated again.

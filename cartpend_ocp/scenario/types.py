@@ -52,4 +52,6 @@ Pair = Annotated[tuple[FiniteFloat, FiniteFloat], BeforeValidator(_as_pair)]
 
 
 class Strict(BaseModel):
+    """A scenario section: unknown keys refused, frozen once made."""
+
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)

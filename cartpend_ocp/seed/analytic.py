@@ -42,7 +42,7 @@ import numpy as np
 from cartpend_ocp.physics.model import CartPendulum
 from cartpend_ocp.physics.obstacles import Box, Obstacle
 from cartpend_ocp.physics.simulation import integrate_grid, simulate, state_event
-from cartpend_ocp.physics.trajectory import Phase, Trajectory
+from cartpend_ocp.physics.trajectory import Phase, StateSampler, Trajectory
 from cartpend_ocp.scenario.schema import Scenario
 
 DT = 0.005
@@ -156,8 +156,11 @@ def _raise_for(scenario: Scenario, direction: float) -> float:
 
 
 def obstacles_to_pass(scenario: Scenario, direction: float) -> tuple[Obstacle, ...]:
-    """Obstacles whose x-extent lies ahead of the start (in ``direction``, +1 right) and, when
-    the goal is ahead, begins before the goal plus the rod length and clearance."""
+    """Obstacles between the start and the goal.
+
+    Those whose x-extent lies ahead of the start (in ``direction``, +1 right) and, when the goal
+    is ahead, begins before the goal plus the rod length and clearance.
+    """
     start, goal = scenario.task.start.x, scenario.task.goal.x
     reach = scenario.model.rod_length + scenario.obstacles.clearance
     found = []
@@ -214,8 +217,11 @@ def carry_duration(scenario: Scenario, raised: Trajectory) -> float:
 
 
 def _carry_target(scenario: Scenario, theta_t: float, direction: float) -> float | None:
-    """Cart position [m] where the rod at ``theta_t`` has passed the last obstacle reaching
-    below the rail, or None when there is none (``direction`` +1: moving right)."""
+    """Cart position [m] where the rod at ``theta_t`` has passed the last obstacle below.
+
+    The obstacles are those reaching below the rail; None when there is none (``direction`` +1:
+    moving right).
+    """
     length, gap = scenario.model.rod_length, scenario.obstacles.clearance
     far_sides = [
         max(direction * v for v in _horizontal_extent(o))
@@ -289,9 +295,11 @@ class AnalyticFigures:
 
 
 def figures_of(scenario: Scenario, trajectory: Trajectory) -> AnalyticFigures:
-    """The :class:`AnalyticFigures` of any trajectory under ``scenario``'s limits; the cart's
-    excursion, the rail margin and the clearance are least values over time, between the
-    nodes too (:meth:`Trajectory.least_over`, first every :data:`FIGURE_SPACING`)."""
+    """The :class:`AnalyticFigures` of any trajectory under ``scenario``'s limits.
+
+    The cart's excursion, the rail margin and the clearance are least values over time, between the
+    nodes too (:meth:`Trajectory.least_over`, first every :data:`FIGURE_SPACING`).
+    """
     t0, t1 = trajectory.t[0], trajectory.t[-1]
     times = np.union1d(trajectory.t, np.arange(t0, t1, FIGURE_SPACING))
     margin = trajectory.least_rail_margin(scenario.limits.rail, times)
@@ -334,9 +342,11 @@ class AnalyticSolution:
 
     @cached_property
     def figures(self) -> AnalyticFigures:
-        """Duration, peak force, rail excursion and margin, clearance (:func:`figures_of`;
-        worked out when first asked for: a run's summary takes its own from the
-        verification)."""
+        """Duration, peak force, rail excursion and margin.
+
+        Clearance (:func:`figures_of`; worked out when first asked for: a run's summary takes its
+        own from the verification).
+        """
         return figures_of(self.scenario, self.trajectory)
 
     def phase(self, name: str) -> Phase:
@@ -448,10 +458,19 @@ def _join(
     return Trajectory(t, states, force, phases=phases, label="analytic", sampler=sampler)
 
 
-def _dense_sampler(model, t, states, force, carry_span):
-    """Exact states between the nodes: closed form in the carry; in the raise and in the
-    lowering, each under its constant force, one CVODES run per phase through all the times
-    asked for (:func:`_swing_states`), rather than a re-integration from a node per time."""
+def _dense_sampler(
+    model: CartPendulum,
+    t: np.ndarray,
+    states: np.ndarray,
+    force: np.ndarray,
+    carry_span: tuple[float, float],
+) -> StateSampler:
+    """Exact states between the nodes.
+
+    Closed form in the carry; in the raise and in the lowering, each under its constant force, one
+    CVODES run per phase through all the times asked for (:func:`_swing_states`), rather than a
+    re-integration from a node per time.
+    """
     switch = states[np.searchsorted(t, carry_span[0])]
     swings = ((t[0], carry_span[0]), (carry_span[1], t[-1]))
 
@@ -475,8 +494,9 @@ def _dense_sampler(model, t, states, force, carry_span):
 def _swing_states(
     model: CartPendulum, t: np.ndarray, states: np.ndarray, force: float, times: np.ndarray
 ) -> np.ndarray:
-    """States (K, 4) at ``times`` (K,) [s] within one phase's nodes ``t`` (M,), ``states``
-    (M, 4), under its constant ``force`` [N].
+    """States (K, 4) at ``times`` (K,) [s] within one phase's nodes ``t`` (M,).
+
+    ``states`` (M, 4), under its constant ``force`` [N].
 
     One CVODES run from the first node passes through the other nodes and the times. The
     nodes were simulated step by step (restarted at each node), so the run drifts from them

@@ -1,5 +1,6 @@
-"""The entry points: plan a scenario (:func:`solve_scenario`), or ask whether it can be done
-at all (:func:`check_feasibility`).
+"""The entry points: plan a scenario (:func:`solve_scenario`).
+
+Or ask whether it can be done at all (:func:`check_feasibility`).
 
 :func:`solve_scenario` never raises for a solver failure: it returns a
 :class:`~cartpend_ocp.solve.result.Solution` whose ``status`` is ``solved`` only when Ipopt

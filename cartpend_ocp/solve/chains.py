@@ -36,16 +36,20 @@ class ChainMemory:
     run: str | None = None
 
     def offer(self, chain: str, structure: Structure) -> ChainMemory | None:
-        """The memory if it holds a point of ``chain`` on ``structure``, else None; a new
-        chain forgets the old one's point."""
+        """The memory if it holds a point of ``chain`` on ``structure``, else None.
+
+        A new chain forgets the old one's point.
+        """
         if chain != self.chain:
             self.chain, self.structure, self.iterate, self.run = chain, None, None, None
         usable = self.iterate is not None and self.structure == structure
         return self if usable else None
 
     def keep(self, structure: Structure, solution: Solution, run: str) -> None:
-        """Remember ``solution`` of run ``run`` if it is verified on the structure's own mesh
-        (a refined mesh is a structure of its own)."""
+        """Remember ``solution`` of run ``run`` if it is verified on the structure's own mesh.
+
+        A refined mesh is a structure of its own: its point is not kept.
+        """
         own_mesh = len(solution.fractions) == structure.intervals and np.allclose(
             solution.fractions, structure.mesh_fractions, rtol=0, atol=1e-15
         )

@@ -1,5 +1,6 @@
-"""What one solve hands down to its attempts: the solver cache, the time budget, the
-tolerances.
+"""What one solve hands down to its attempts.
+
+The solver cache, the time budget, the tolerances.
 
 Nothing in the solve room keeps state of its own: :func:`cartpend_ocp.solve.api.solve_scenario`
 makes a :class:`SolveContext` (from the caller's cache, or the process's shared one) and every
@@ -55,8 +56,10 @@ class Budget:
         return self.attempts > 0 and self.left < LEAST_ATTEMPT
 
     def deadline(self) -> float:
-        """The ``time.perf_counter()`` value [s] by which an attempt starting now must end;
-        counts the attempt as started."""
+        """The ``time.perf_counter()`` value [s] by which an attempt starting now must end.
+
+        Counts the attempt as started.
+        """
         self.attempts += 1
         now = time.perf_counter()
         return now + max(0.0, min(self.per_attempt, self.left))

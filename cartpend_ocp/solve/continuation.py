@@ -33,7 +33,7 @@ from cartpend_ocp.check.diagnosis import diagnose, violations
 from cartpend_ocp.check.verification import Tolerances
 from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.schema import GUESS_NAMES, Scenario
+from cartpend_ocp.scenario.schema import GUESS_NAMES, ObstacleItem, Scenario
 from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
@@ -109,8 +109,10 @@ def solve_with_continuation(
 
 
 def _unreadable_file(scenario: Scenario, guess: Trajectory | str | None) -> Solution | None:
-    """A failed solution when the warm start names a file that cannot be read (bad input,
-    not a hard problem: no fallbacks), else None."""
+    """A failed solution when the warm start names a file that cannot be read, else None.
+
+    That is bad input, not a hard problem: no fallbacks.
+    """
     name = scenario.ocp.warm_start if guess is None else guess
     if isinstance(name, Trajectory) or name in GUESS_NAMES:
         return None
@@ -133,8 +135,11 @@ def _attempts(search: Search, guess: Trajectory | str | None) -> Iterator[Callab
 
 
 def _from_neighbour(search: Search, neighbour: Iterate) -> Solution:
-    """One solve from a neighbouring run's primal-dual point (no refinement: a neighbour
-    start that is not verified at once gives way to the scenario's own warm start)."""
+    """One solve from a neighbouring run's primal-dual point.
+
+    No refinement: a neighbour start that is not verified at once gives way to the scenario's
+    own warm start.
+    """
     began = time.perf_counter()
     scenario = _fewer_iterations(search.scenario, NEIGHBOUR_MAX_ITER)
     solution = solve_from_neighbour(scenario, neighbour, search.context)
@@ -153,8 +158,10 @@ def _label(guess: Trajectory | str) -> str:
 
 
 def _warm(search: Search, guess: Trajectory | str) -> Solution | None:
-    """A solve from a warm start (by way of the coarse meshes of :mod:`cartpend_ocp.solve.ladder`),
-    refined when only the dense check fails."""
+    """A solve from a warm start (by way of the coarse meshes of :mod:`cartpend_ocp.solve.ladder`).
+
+    Refined when only the dense check fails.
+    """
     name = _label(guess)
     try:
         start = make_guess(search.scenario, guess)
@@ -168,8 +175,10 @@ def _warm(search: Search, guess: Trajectory | str) -> Solution | None:
 def _solve(
     search: Search, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...] = ()
 ) -> Solution | None:
-    """Solve the real scenario from ``start`` by way of ``meshes`` (the ladder); refine on a
-    dense failure."""
+    """Solve the real scenario from ``start`` by way of ``meshes`` (the ladder).
+
+    Refine on a dense failure.
+    """
     climb = solve_on_ladder(scenario, start, name, search.context, meshes=meshes)
     search.attempts.extend(climb.attempts())
     solution = climb.solution
@@ -213,7 +222,14 @@ def _homotopy(search: Search) -> Solution | None:
     return _homotopy_result(search, last, scale, steps, iterations, time.perf_counter() - began)
 
 
-def _homotopy_result(search, last, scale, steps, iterations, seconds) -> Solution | None:
+def _homotopy_result(
+    search: Search,
+    last: Solution | None,
+    scale: float,
+    steps: int,
+    iterations: int,
+    seconds: float,
+) -> Solution | None:
     name = f"homotopy ({steps} steps, obstacles to {scale:.0%})"
     if last is None:
         failed = Solution("failed", "homotopy: no step converged", warm_start="homotopy")
@@ -262,7 +278,7 @@ def scaled_obstacles(scenario: Scenario, scale: float) -> Scenario:
     return scenario.model_copy(update={"obstacles": obstacles})
 
 
-def _scaled_item(item, scale: float):
+def _scaled_item(item: ObstacleItem, scale: float) -> ObstacleItem:
     if item.box is not None:
         box = item.box
         spans = {k: _scaled_span(getattr(box, k), scale) for k in ("x", "y")}

@@ -28,6 +28,8 @@ from cartpend_ocp.nlp.transcription import (
     line_variables,
     separating_lines,
 )
+from cartpend_ocp.physics.model import CartPendulum
+from cartpend_ocp.physics.obstacles import Obstacle
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import GUESS_NAMES, Scenario
 
@@ -168,14 +170,14 @@ def _pass_amplitude(scenario: Scenario) -> float:
     return float(min(max(needed, default=np.pi / 4) + PASS_MARGIN, 0.95 * np.pi))
 
 
-def _top(obstacle) -> float:
+def _top(obstacle: Obstacle) -> float:
     """Highest point [m] of an obstacle."""
     if hasattr(obstacle, "radius"):
         return obstacle.center[1] + obstacle.radius
     return obstacle.y[1]
 
 
-def _cart_force(model, t: np.ndarray, states: np.ndarray) -> np.ndarray:
+def _cart_force(model: CartPendulum, t: np.ndarray, states: np.ndarray) -> np.ndarray:
     """``(M+m) xdd + m l (cos th thdd - sin th thd^2)`` [N] along a path (no friction)."""
     M, m, l = model.cart_mass, model.pendulum_mass, model.rod_length
     theta, dtheta = states[:, 1], states[:, 3]

@@ -46,8 +46,9 @@ class Rung:
 
 
 def coarse_meshes(scenario: Scenario, guess: Trajectory | str | None = None) -> tuple[int, ...]:
-    """The interval counts solved before ``ocp.intervals`` from the warm start ``guess``
-    (default ``ocp.warm_start``), coarsest first.
+    """The interval counts solved before ``ocp.intervals``, coarsest first.
+
+    From the warm start ``guess`` (default ``ocp.warm_start``).
 
     ``ocp.coarse_meshes: auto``: with obstacles and a named warm start (``analytic``,
     ``pumping``, ``linear``), ``N / 2``, ``N / 4``... (rounded up) while at least
@@ -103,9 +104,11 @@ class Climb:
         return bool(self.rungs) and converged(self.rungs[-1].solution)
 
     def attempts(self) -> tuple[Attempt, ...]:
-        """Every solve as an attempt: ``analytic on N=50`` (``converged`` or its status),
-        then the fine one, ``analytic via N=50`` (or ``analytic`` after a broken climb),
-        each with its own iterations and wall time."""
+        """Every solve as an attempt.
+
+        ``analytic on N=50`` (``converged`` or its status), then the fine one, ``analytic via N=50``
+        (or ``analytic`` after a broken climb), each with its own iterations and wall time.
+        """
         out = [_rung_attempt(self.name, rung) for rung in self.rungs]
         if self.solution is not None:
             fine = Attempt.of(self._fine_name(), self.solution, self.fine_seconds)
@@ -127,8 +130,11 @@ def solve_on_ladder(
     *,
     meshes: tuple[int, ...] | None = None,
 ) -> Climb:
-    """Solve ``scenario`` from ``start`` (a warm start called ``name``) by way of ``meshes``
-    (default: its :func:`coarse_meshes`), each solve within the context's budget."""
+    """Solve ``scenario`` from ``start`` by way of ``meshes``.
+
+    ``start`` is a warm start called ``name``; ``meshes`` default to :func:`coarse_meshes`;
+    each solve is within the context's budget.
+    """
     meshes = coarse_meshes(scenario) if meshes is None else meshes
     rungs = _climb(scenario, meshes, start, name, context)
     climb = Climb(None, rungs, name)
@@ -172,8 +178,11 @@ def _climb(
 
 
 def _summed(fine: Solution, rungs: tuple[Rung, ...], name: str) -> Solution:
-    """``fine`` with the rungs' iterations, solve and build times added, and their Ipopt
-    output before its own (each under a line naming its mesh)."""
+    """``fine`` with the rungs' iterations.
+
+    Solve and build times added, and their Ipopt output before its own (each under a line naming its
+    mesh).
+    """
     if not rungs:
         return fine
     logs = [f"=== {name} on N={r.intervals} ===\n{r.solution.log}" for r in rungs]

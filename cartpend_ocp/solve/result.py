@@ -1,5 +1,8 @@
-"""What a solve returns: :class:`Solution`, its :class:`Attempt` records and the
-primal-dual :class:`Iterate` that warm-starts a neighbouring run."""
+"""What a solve returns: :class:`Solution`.
+
+Its :class:`Attempt` records and the primal-dual :class:`Iterate` that warm-starts a neighbouring
+run.
+"""
 
 from __future__ import annotations
 

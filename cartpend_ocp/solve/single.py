@@ -102,8 +102,10 @@ def solve_problem(
 
 
 def solve_from_neighbour(scenario: Scenario, neighbour: Iterate, context: SolveContext) -> Solution:
-    """One solve of ``scenario`` from a neighbouring run's primal-dual point (``failed`` for
-    a point of another size)."""
+    """One solve of ``scenario`` from a neighbouring run's primal-dual point.
+
+    ``failed`` for a point of another size.
+    """
     problem = context.cache.problem(Structure.of(scenario))
     if neighbour.x.size != problem.size:
         message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
@@ -151,8 +153,10 @@ def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:
 
 
 def ipopt_options(scenario: Scenario) -> dict[str, Any]:
-    """Ipopt's options for the scenario (the output file is the solver cache's, the wall
-    time the context's deadline)."""
+    """Ipopt's options for the scenario.
+
+    The output file is the solver cache's, the wall time the context's deadline.
+    """
     ipopt = {
         "max_iter": scenario.solver.max_iter,
         "tol": scenario.solver.tol,

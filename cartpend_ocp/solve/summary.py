@@ -103,8 +103,10 @@ def _verification(check: Any) -> dict[str, Any] | None:
 
 
 def json_ready(value: Any) -> Any:
-    """Plain Python values for strict JSON: tuples and arrays as lists, numpy scalars as Python
-    ones, non-finite floats as ``None``."""
+    """Plain Python values for strict JSON.
+
+    Tuples and arrays as lists, numpy scalars as Python ones, non-finite floats as ``None``.
+    """
     if isinstance(value, dict):
         return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, list | tuple | np.ndarray):

@@ -19,6 +19,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from operator import attrgetter
 from pathlib import Path
+from typing import Any
 
 import matplotlib as mpl
 import numpy as np
@@ -79,7 +80,7 @@ class Scene:
         *,
         speed: float = 1.0,
         dpi: float = 100,
-    ):
+    ) -> None:
         self.scenario = scenario
         self.trajectory = trajectory
         self.speed = speed
@@ -92,7 +93,9 @@ class Scene:
             self._fit_above_legend()
         self.decimals = 2
 
-    def _build(self, xlim, ylim, others: Sequence[Trajectory]) -> None:
+    def _build(
+        self, xlim: tuple[float, float], ylim: tuple[float, float], others: Sequence[Trajectory]
+    ) -> None:
         ax = self.ax
         draw_scene(ax, self.scenario, xlim, ylim)
         ax.set_xlabel("x [m]")
@@ -302,7 +305,7 @@ class _Palette:
 
     UNKNOWN = 256
 
-    def __init__(self, samples: Sequence[np.ndarray]):
+    def __init__(self, samples: Sequence[np.ndarray]) -> None:
         mosaic = Image.fromarray(np.vstack([sample[..., :3] for sample in samples]))
         self.flat = mosaic.convert("P", palette=Image.Palette.ADAPTIVE).getpalette()
         self.colours = np.array(self.flat, dtype=np.int64).reshape(-1, 3)
@@ -362,7 +365,7 @@ def _decimals(times: np.ndarray) -> int:
     return max(2, math.ceil(-math.log10(step) - 1e-12))
 
 
-def _corner_text(ax, **style):
+def _corner_text(ax: Axes, **style: Any) -> Any:
     """An empty text in the axes' upper left corner, monospaced, above the moving parts."""
     return ax.text(
         0.01,

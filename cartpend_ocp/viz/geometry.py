@@ -1,17 +1,20 @@
-"""The geometry picture: rail, obstacles, the bob's path and rod snapshots, the closest
-approach marked (seed Figs. 2.1-2.2)."""
+"""The geometry picture: rail.
+
+Obstacles, the bob's path and rod snapshots, the closest approach marked (seed Figs. 2.1-2.2).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib as mpl
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle as CirclePatch
-from matplotlib.patches import FancyBboxPatch, Rectangle
+from matplotlib.patches import FancyBboxPatch, Patch, Rectangle
 
 from cartpend_ocp.physics.dense import DENSE_SAMPLES, dense_times
 from cartpend_ocp.physics.obstacles import Box, Circle, Obstacle, rod_distance
@@ -151,7 +154,7 @@ def _draw_goal(ax: Axes, scenario: Scenario) -> None:
     )
 
 
-def _obstacle_patch(shape: Obstacle, pad: float, label: str | None):
+def _obstacle_patch(shape: Obstacle, pad: float, label: str | None) -> Patch:
     """A filled obstacle (pad 0) or its clearance zone outline (the shape grown by pad)."""
     if pad == 0:
         style = {
@@ -183,7 +186,9 @@ def bob_path(scenario: Scenario, states: np.ndarray) -> np.ndarray:
     return np.column_stack(scenario.model.to_model().bob_position(states))
 
 
-def _draw_bob_path(ax: Axes, scenario, trajectory: Trajectory, style, faint: bool) -> None:
+def _draw_bob_path(
+    ax: Axes, scenario: Scenario, trajectory: Trajectory, style: dict[str, Any], faint: bool
+) -> None:
     bob = bob_path(scenario, trajectory.state_at(dense_times(trajectory)))
     label = f"{style['label']} bob path"
     if faint:
@@ -200,7 +205,9 @@ def _draw_bob_path(ax: Axes, scenario, trajectory: Trajectory, style, faint: boo
         ax.plot(*bob.T, **{**style, "label": label}, zorder=4)
 
 
-def _draw_snapshots(ax: Axes, scenario, trajectory: Trajectory, style, count: int) -> None:
+def _draw_snapshots(
+    ax: Axes, scenario: Scenario, trajectory: Trajectory, style: dict[str, Any], count: int
+) -> None:
     times = np.linspace(trajectory.t[0], trajectory.t[-1], count)
     states = trajectory.state_at(times)
     for k, state in enumerate(states):
@@ -222,7 +229,15 @@ def _draw_snapshots(ax: Axes, scenario, trajectory: Trajectory, style, count: in
     ax.plot(*last, "*", color="black", markersize=13, zorder=7, label="end")
 
 
-def _draw_rod(ax: Axes, scenario, state, color, alpha: float, label=None, width=1.6) -> None:
+def _draw_rod(
+    ax: Axes,
+    scenario: Scenario,
+    state: np.ndarray,
+    color: str,
+    alpha: float,
+    label: str | None = None,
+    width: float = 1.6,
+) -> None:
     end = bob_path(scenario, state[None, :])[0]
     ax.plot(
         [state[0], end[0]],
@@ -237,7 +252,7 @@ def _draw_rod(ax: Axes, scenario, state, color, alpha: float, label=None, width=
     ax.plot(state[0], 0, "s", color="black", alpha=alpha, markersize=4, zorder=6)
 
 
-def _draw_closest(ax: Axes, scenario, trajectory: Trajectory) -> None:
+def _draw_closest(ax: Axes, scenario: Scenario, trajectory: Trajectory) -> None:
     """The rod at its closest approach to an obstacle, drawn bold in the limit colour."""
     time, state, gap = closest_approach(scenario, trajectory)
     _draw_rod(ax, scenario, state, LIMIT_COLOR, 1.0, "rod at closest approach", width=2.4)

@@ -1,5 +1,7 @@
-"""The phase picture of a run: the (theta, dtheta) portrait with its trajectories overlaid
-(seed Fig. 2.3)."""
+"""The phase picture of a run.
+
+The (theta, dtheta) portrait with its trajectories overlaid (seed Fig. 2.3).
+"""
 
 from __future__ import annotations
 
@@ -54,7 +56,9 @@ def portrait_window(
     return float(min(lows)), float(max(highs))
 
 
-def _restyle_portrait(figure: Figure, trajectories: Sequence[Trajectory], scenario) -> None:
+def _restyle_portrait(
+    figure: Figure, trajectories: Sequence[Trajectory], scenario: Scenario
+) -> None:
     """Give the trajectories' lines the styles of the other plots."""
     ax = figure.axes[0]
     by_label = {t.label: trajectory_style(t, k) for k, t in enumerate(trajectories)}

@@ -1,5 +1,8 @@
-"""The phase portrait picture: the flow of the reduced theta-dynamics under a constant force,
-its equilibria by type, the saddles' separatrices and trajectories' (theta, dtheta) paths."""
+"""The phase portrait picture.
+
+The flow of the reduced theta-dynamics under a constant force, its equilibria by type, the saddles'
+separatrices and trajectories' (theta, dtheta) paths.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MultipleLocator
 
@@ -16,6 +20,8 @@ from cartpend_ocp.physics.model import CartPendulum
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.seed.portrait import DEFAULT_THETA_RANGE, Equilibrium, equilibria, separatrices
 
+Span = tuple[float, float]
+"""A (low, high) range of an axis."""
 PATH_SAMPLES = DENSE_SAMPLES
 """Points at which a trajectory's path is drawn (on its interpolant, nodes included)."""
 
@@ -96,7 +102,9 @@ def _default_dtheta_range(
     return -half, half
 
 
-def _draw_flow(ax, model: CartPendulum, force: float, theta_range, dtheta_range) -> None:
+def _draw_flow(
+    ax: Axes, model: CartPendulum, force: float, theta_range: Span, dtheta_range: Span
+) -> None:
     theta = np.linspace(*theta_range, 160)
     dtheta = np.linspace(*dtheta_range, 120)
     th, thd = np.meshgrid(theta, dtheta)
@@ -104,7 +112,7 @@ def _draw_flow(ax, model: CartPendulum, force: float, theta_range, dtheta_range)
     ax.streamplot(th, thd, thd, thdd, density=1.0, color="0.65", linewidth=0.7, arrowsize=0.9)
 
 
-def _draw_equilibria(ax, rest: Sequence[Equilibrium], theta_range) -> None:
+def _draw_equilibria(ax: Axes, rest: Sequence[Equilibrium], theta_range: Span) -> None:
     shown = set()
     for point in rest:
         if not theta_range[0] <= point.theta <= theta_range[1]:
@@ -124,7 +132,7 @@ def _draw_equilibria(ax, rest: Sequence[Equilibrium], theta_range) -> None:
         )
 
 
-def _decorate(ax, force: float, theta_range, dtheta_range) -> None:
+def _decorate(ax: Axes, force: float, theta_range: Span, dtheta_range: Span) -> None:
     ax.set_xlim(*theta_range)
     ax.set_ylim(*dtheta_range)
     ax.xaxis.set_major_locator(MultipleLocator(math.pi / 2))

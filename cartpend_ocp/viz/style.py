@@ -110,6 +110,7 @@ def pi_ticks(ax: Axes, span: float) -> None:
 
 
 def pi_label(value: float) -> str:
+    """An angle [rad] as a multiple of pi/4, e.g. ``3π/4``."""
     quarters = round(value / (math.pi / 4))
     if quarters == 0:
         return "0"
@@ -121,6 +122,7 @@ def pi_label(value: float) -> str:
 
 
 def unique_legend(axes: Sequence[Axes]) -> tuple[list, list[str]]:
+    """The legend handles and labels of all ``axes``, each label once."""
     seen: dict[str, Any] = {}
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):

@@ -78,7 +78,9 @@ def plot_time_series(
         return save(figure, path)
 
 
-def _draw_series(axes: np.ndarray, scenario: Scenario, trajectory: Trajectory, style) -> None:
+def _draw_series(
+    axes: np.ndarray, scenario: Scenario, trajectory: Trajectory, style: dict[str, Any]
+) -> None:
     t = dense_times(trajectory)
     states = trajectory.state_at(t)
     for column in range(4):
@@ -94,7 +96,12 @@ def _series_values(trajectory: Trajectory) -> list[np.ndarray]:
     return [*states.T, trajectory.force]
 
 
-def _frame_series(axes: np.ndarray, scenario: Scenario, trajectories, styles) -> None:
+def _frame_series(
+    axes: np.ndarray,
+    scenario: Scenario,
+    trajectories: Sequence[Trajectory],
+    styles: Sequence[dict[str, Any]],
+) -> None:
     if not trajectories:
         return
     shown = [_series_values(t) for t in trajectories]

@@ -254,3 +254,19 @@ def test_a_reader_that_stops_early_is_not_an_error():
     os.close(write_end)
     assert result.returncode == 141, result.stderr
     assert "error" not in result.stderr
+
+
+def test_an_internal_error_has_an_exit_code_of_its_own(monkeypatch, capsys):
+    """A bug is neither 'not verified' (1) nor bad input (2): exit 70, one line, no traceback."""
+    from cartpend_ocp.cli import commands
+
+    def broken(args):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(commands, "analytic", broken)
+    monkeypatch.delenv("CARTPEND_OCP_DEBUG", raising=False)
+    code = main(["analytic", str(CONFIGS / "obstacle_course.yaml")])
+    err = capsys.readouterr().err
+    assert code == commands.INTERNAL_ERROR == 70
+    assert "internal error: ZeroDivisionError: a bug" in err
+    assert "Traceback" not in err
