@@ -216,9 +216,15 @@ class ObstaclesConfig(Strict):
 
 # --- analytic, ocp, solver --------------------------------------------------------------------
 class AnalyticConfig(Strict):
-    """The seed's three-phase trajectory; ``target_angle`` null: chosen from the obstacles."""
+    """The analytic trajectory beside the optimum (``docs/model.md``)."""
 
+    method: Literal["seed", "complete"] = "complete"
+    """``complete``: five phases (raise, carry, swing over, brake, lower) from rest at the
+    start to rest at the goal, or a status saying why there are none; ``seed``: the seed
+    report's three phases (raise, carry, lower) as they are, ending wherever they land"""
     target_angle: FiniteFloat | None = None
+    """theta_t [rad]; null: chosen, from the obstacles (``seed``) or as the feasible raise of
+    least objective (``complete``)"""
 
 
 class ObjectiveConfig(Strict):
