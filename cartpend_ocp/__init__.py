@@ -1,8 +1,9 @@
 """cartpend_ocp: trajectory planning for the AAU cart-pendulum rig.
 
-Symbolic cart-pendulum dynamics in CasADi, the seed report's analytic three-phase trajectory,
-and a direct-collocation NLP solved with Ipopt that keeps the rod clear of obstacles, the cart
-on its rail and the force within the motor's limit.
+Symbolic cart-pendulum dynamics in CasADi, the seed report's analytic three-phase trajectory
+and its completion to five phases that end at rest at the goal, and a direct-collocation NLP
+solved with Ipopt that keeps the rod clear of obstacles, the cart on its rail and the force
+within the motor's limit.
 
 The public API is here::
 
@@ -12,6 +13,7 @@ The public API is here::
     solution = solve_scenario(scenario)          # a Solution: status, trajectory, figures
     seed = analytic_trajectory(scenario)         # the seed's three-phase trajectory
     check = verify(scenario, seed.trajectory)    # re-simulated between the nodes
+    done = complete_trajectory(scenario)         # five phases, or its status and reason
 
 The rooms below it (``cartpend_ocp.physics``, ``.scenario``, ``.seed``, ``.nlp``, ``.check``,
 ``.solve``, ``.viz``, ``.runs``, ``.cli``) are described in ``docs/architecture.md``.
@@ -31,6 +33,8 @@ from cartpend_ocp.scenario.errors import ScenarioError
 from cartpend_ocp.scenario.loading import load_scenario, parse_scenario
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.seed.analytic import AnalyticSolution, analytic_trajectory
+from cartpend_ocp.seed.complete import CompleteSolution, complete_trajectory
+from cartpend_ocp.seed.method import analytic_solution
 from cartpend_ocp.solve.api import check_feasibility, solve_scenario
 from cartpend_ocp.solve.result import Attempt, Iterate, Solution
 
@@ -49,6 +53,7 @@ __all__ = [
     "Box",
     "CartPendulum",
     "Circle",
+    "CompleteSolution",
     "Friction",
     "Iterate",
     "Scenario",
@@ -57,8 +62,10 @@ __all__ = [
     "Tolerances",
     "Trajectory",
     "Verification",
+    "analytic_solution",
     "analytic_trajectory",
     "check_feasibility",
+    "complete_trajectory",
     "load_scenario",
     "parse_scenario",
     "simulate",

@@ -1,8 +1,9 @@
-# Limits wide enough for the seed's analytic three-phase trajectory to be feasible: a long
-# rail, a generous force limit, and a goal where the analytic trajectory (target angle 4.15)
-# ends: x = 2.256 m with the pendulum hanging at rest, the cart's speed left free (the
-# analytic trajectory does not stop the cart). Re-check the goal x if analytic.py changes.
-# The comparison test checks that the optimum is no worse than the analytic trajectory here.
+# Limits wide enough for the seed's analytic three-phase trajectory (analytic.method: seed) to
+# be feasible: a long rail, a generous force limit, and a goal where that trajectory (target
+# angle 4.15) ends: x = 2.256 m with the pendulum hanging at rest, the cart's speed left free
+# (the seed's three phases never brake). Re-check the goal x if seed/analytic.py changes.
+# The comparison test checks that the optimum is no worse than the seed's trajectory here;
+# wide_limits_rest.yaml is the same course at rest at the goal, for the completed method.
 name: wide-limits
 model:
   cart_mass: 1.0
@@ -23,6 +24,7 @@ obstacles:
     - box: {x: [-0.05, 0.05], y: [-1.0, -0.2]}
       name: post under the rail
 analytic:
+  method: seed         # the seed's three phases; the completed method cannot stop at this goal
   target_angle: 4.15   # raised 1.01 rad: the whole rod clears the post by 32 mm
 ocp:
   intervals: 60

@@ -110,35 +110,35 @@ def _reason(err: OSError) -> str:
 
 
 def analytic_command(args: argparse.Namespace) -> int:
-    """``analytic FILE [--csv PATH] [--json]``."""
-    from cartpend_ocp.seed.analytic import analytic_trajectory
+    """``analytic FILE [--method seed|complete] [--csv PATH] [--json]``.
+
+    Exit 0 when the method made a trajectory (feasible or not: the figures say), 1 when it
+    made none (the status and reason say why; no CSV is written).
+    """
+    from cartpend_ocp.seed.method import analytic_solution
 
     scenario = read_scenario(args.file)
-    try:
-        solution = analytic_trajectory(scenario)
-    except ValueError as err:
-        print(f"{PROG}: {scenario.name}: no analytic trajectory: {err}")
-        return NOT_VERIFIED
-    if args.csv is not None:
+    solution = analytic_solution(scenario, args.method)
+    if args.csv is not None and solution.trajectory is not None:
         solution.trajectory.write_csv(args.csv)
     body = _analytic_body(scenario, solution)
     if args.json:
         print_json(body)
     else:
-        print(format_analytic(body, args.csv))
-    return SOLVED
+        print(format_analytic(body, args.csv if solution.trajectory is not None else None))
+    return SOLVED if solution.trajectory is not None else NOT_VERIFIED
 
 
 def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
-    phases = [{"name": p.name, "start": p.start, "end": p.end} for p in solution.trajectory.phases]
-    body = {
-        "name": scenario.name,
-        "target_angle": solution.target_angle,
-        "raise_force": solution.raise_force,
-        "carry_force": solution.carry_force,
-        "phases": phases,
-        **solution.figures.as_dict(),
-    }
+    """The method's facts, the raise and carry forces, phases and the seed room's figures."""
+    from cartpend_ocp.seed.method import describe, phases_of
+
+    body: dict[str, Any] = {"name": scenario.name, **describe(solution)}
+    body["raise_force"] = getattr(solution, "raise_force", None)
+    body["carry_force"] = getattr(solution, "carry_force", None)
+    body["phases"] = phases_of(solution.trajectory)
+    if solution.trajectory is not None:
+        body.update(solution.figures.as_dict())
     return json_ready(body)
 
 

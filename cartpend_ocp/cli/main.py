@@ -143,11 +143,21 @@ def _add_analytic(commands: Subparsers) -> None:
     sub = _command(
         commands,
         "analytic",
-        "Compute the seed's analytic three-phase trajectory of a scenario (no solver).",
-        ["analytic configs/obstacle_course.yaml", "analytic FILE --csv analytic.csv"],
+        "Compute the analytic trajectory of a scenario (no solver): the completed five-phase "
+        "one, or the seed's three phases (analytic.method or --method). Exit 1 when the "
+        "method makes none; it says why.",
+        [
+            "analytic configs/two_posts.yaml",
+            "analytic configs/obstacle_course.yaml --method seed --csv analytic.csv",
+        ],
         commands_.analytic_command,
     )
     sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
+    sub.add_argument(
+        "--method",
+        choices=("seed", "complete"),
+        help="the analytic method (default: the scenario's analytic.method, itself 'complete')",
+    )
     sub.add_argument("--csv", type=Path, metavar="PATH", help="also write the trajectory CSV")
     _add_json(sub)
 

@@ -29,6 +29,10 @@ def format_run(summary: dict[str, Any], path: Path) -> str:
         mine = _number(summary.get(key), scale, pattern)
         theirs = _number(analytic.get(analytic_key), scale, pattern)
         lines.append(f"  {label:22}{mine:>12}{theirs:>12}")
+    if analytic.get("method"):
+        verdict = f"{analytic['method']} method, {analytic.get('status')}"
+        reason = f": {analytic['reason']}" if analytic.get("reason") else ""
+        lines += ["", f"  analytic: {verdict}{reason}"]
     lines += ["", "  " + _solve_line(summary)]
     if summary.get("status") != "solved":
         lines += _explanation(summary)
@@ -84,14 +88,28 @@ def _yes_no(value: Any) -> str:
     return "-" if value is None else ("yes" if value else "NO")
 
 
+METHOD_NAMES = {"complete": "completed five-phase", "seed": "seed's three-phase"}
+"""How :func:`format_analytic` names ``analytic.method``."""
+
+
 def format_analytic(body: dict[str, Any], csv: Path | None) -> str:
-    """The analytic trajectory's target angle, forces, phases and figures."""
-    lines = [
-        f"{body['name']}: analytic three-phase trajectory",
-        f"  target angle   {body['target_angle']:.4f} rad",
-        f"  raise force    {body['raise_force']:.3f} N   carry force {body['carry_force']:.3f} N",
-    ]
-    lines += [f"  {p['name']:6} {p['start']:7.3f} .. {p['end']:7.3f} s" for p in body["phases"]]
+    """The analytic trajectory's method, status, angles, phases with their forces, figures."""
+    what = f"{METHOD_NAMES.get(body['method'], body['method'])} analytic trajectory"
+    if not body.get("phases"):
+        return f"{body['name']}: no {what}: {body['status']}\n  {body['reason']}"
+    lines = [f"{body['name']}: {what}, {body['status']}"]
+    if body.get("reason"):
+        lines.append(f"  {body['reason']}")
+    lines.append(f"  forces from    {body['forces_from']}")
+    angles = f"  target angle   {body['target_angle']:.4f} rad"
+    if body.get("mirror_angle") is not None:
+        angles += f"   mirror angle {body['mirror_angle']:.4f} rad"
+    lines.append(angles)
+    forces = body.get("phase_forces") or {}
+    for phase in body["phases"]:
+        force = forces.get(phase["name"])
+        shown = "" if force is None else f"   F {force:8.3f} N"
+        lines.append(f"  {phase['name']:6} {phase['start']:7.3f} .. {phase['end']:7.3f} s{shown}")
     lines.append(f"  peak |F|       {body['max_abs_force']:.3f} N")
     lines.append(f"  cart x         {body['x_min']:.3f} .. {body['x_max']:.3f} m")
     lines.append(f"  rail margin    {body['rail_margin'] * 1000:.1f} mm")

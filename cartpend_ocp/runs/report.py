@@ -2,8 +2,10 @@
 
 :func:`write_report` reads each run directory's ``summary.json`` and ``config.yaml`` and writes
 one table row per trajectory (status, final time, objective, peak force, rail margin, least
-clearance, limit violations) and, per scenario, the PNGs under ``plots/`` linked by relative
-path, so the report can be opened where it lies (CI artefact, local ``report/``).
+clearance, limit violations; the analytic row names its method and, without a trajectory, why
+there is none) and, per scenario, the analytic method's verdict beside the optimum (the two
+costs, or why the method does not apply) and the PNGs under ``plots/`` linked by relative path,
+so the report can be opened where it lies (CI artefact, local ``report/``).
 """
 
 from __future__ import annotations
@@ -14,8 +16,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.schema import Scenario
 
 COLUMNS = (
     "scenario",
@@ -83,10 +85,40 @@ def table_rows(run_dir: str | Path) -> list[tuple[str, ...]]:
     rows = [_row(scenario, "optimal", summary, str(summary.get("status", "?")))]
     analytic = summary.get("analytic")
     if analytic:
-        feasible = analytic.get("feasible")
-        status = {True: "feasible", False: "infeasible"}.get(feasible, "computed")
-        rows.append(_row(scenario, "analytic", analytic, status))
+        method = analytic.get("method")
+        which = f"analytic ({method})" if method else "analytic"
+        row = _row(scenario, which, analytic, str(analytic.get("status") or _feasibility(analytic)))
+        if method and not analytic.get("phases"):
+            row = (*row[:-1], "— (no trajectory)")
+        rows.append(row)
     return rows
+
+
+def analytic_verdict(summary: Mapping[str, Any]) -> str:
+    """One sentence on the analytic trajectory of a run beside its optimum.
+
+    Its method and status with both costs when it has a trajectory; otherwise why the method
+    does not apply (the block's ``reason``). Empty without an ``analytic`` block.
+    """
+    analytic = summary.get("analytic") or {}
+    if not analytic:
+        return ""
+    method = analytic.get("method")
+    named = f"Analytic trajectory ({method} method)" if method else "Analytic trajectory"
+    if method and not analytic.get("phases"):
+        return f"{named}: none, {analytic.get('status')}: {analytic.get('reason')}."
+    mine, theirs = _number(summary.get("objective")), _number(analytic.get("objective"))
+    text = f"{named}: {analytic.get('status') or _feasibility(analytic)}"
+    if mine is not None and theirs is not None:
+        text += f", objective {theirs:.4g} against the optimum's {mine:.4g}"
+        if mine > 0:
+            text += f" ({theirs / mine:.2f} times)"
+    reason = analytic.get("reason")
+    return f"{text}: {reason}." if reason else f"{text}."
+
+
+def _feasibility(analytic: Mapping[str, Any]) -> str:
+    return {True: "feasible", False: "infeasible"}.get(analytic.get("feasible"), "computed")
 
 
 def write_report(run_dirs: Iterable[str | Path], path: str | Path) -> Path:
@@ -107,7 +139,9 @@ def write_report(run_dirs: Iterable[str | Path], path: str | Path) -> Path:
     return path
 
 
-def _row(scenario: Scenario, which: str, figures: Mapping[str, Any], status: str):
+def _row(
+    scenario: Scenario, which: str, figures: Mapping[str, Any], status: str
+) -> tuple[str, ...]:
     found = {**limit_excess(scenario, figures), **(figures.get("violations") or {})}
     duration = figures.get("final_time", figures.get("duration"))
     return (
@@ -139,6 +173,9 @@ def _section(run_dir: Path, base: Path) -> list[str]:
             f"{key} = {_format(verification.get(key), '{:.3g}')}" for key in VERIFICATION
         )
         lines += [f"Verification of the optimum by re-simulation: {described}.", ""]
+    verdict = analytic_verdict(summary)
+    if verdict:
+        lines += [verdict, ""]
     for name in PICTURES:
         picture = run_dir / "plots" / name
         if picture.exists():

@@ -9,7 +9,8 @@ Layout of ``OUT/<name>/``:
 
 - ``config.yaml``: the scenario resolved, every default filled in;
 - ``trajectory.csv``: the optimal trajectory (absent when no solve result exists);
-- ``analytic.csv``: the analytic three-phase trajectory (absent when it could not be made);
+- ``analytic.csv``: the analytic trajectory of ``analytic.method`` (absent when the method made
+  none: ``summary.json``'s ``analytic`` block says why);
 - ``summary.json``: the figures of :func:`cartpend_ocp.check.figures.summarise`, plus ``run``;
 - ``solve.log``: Ipopt's output, and any error's traceback;
 - ``plots/``: the pictures of :func:`cartpend_ocp.runs.record.plot_run`.
@@ -31,8 +32,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.solve.summary import json_ready
 from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.summary import json_ready
 
 SolveFn = Callable[[Scenario], Any]
 """A scenario solver returning an :class:`cartpend_ocp.solve.single.Solution`."""
@@ -44,8 +45,6 @@ DONE_MARK = ".done"
 """Written last by :func:`produce_run`; its absence means the producer died."""
 
 _TEMP = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)-[0-9a-f]+$")
-
-
 
 
 def stage_dir(out: Path, name: str) -> Path:
@@ -234,7 +233,7 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     path.write_text(json.dumps(json_ready(data), indent=2, allow_nan=False) + "\n")
 
 
-def _attempt(log: list[str], what: str, fn: Callable[[Scenario], Any], scenario: Scenario):
+def _attempt(log: list[str], what: str, fn: Callable[[Scenario], Any], scenario: Scenario) -> Any:
     """``fn(scenario)``, or None with the traceback appended to ``log``."""
     try:
         return fn(scenario)
@@ -244,9 +243,9 @@ def _attempt(log: list[str], what: str, fn: Callable[[Scenario], Any], scenario:
 
 
 def _analytic(scenario: Scenario) -> Any:
-    from cartpend_ocp.seed.analytic import analytic_trajectory
+    from cartpend_ocp.seed.method import analytic_solution
 
-    return analytic_trajectory(scenario)
+    return analytic_solution(scenario)
 
 
 def _default_solver() -> SolveFn:
@@ -258,7 +257,7 @@ def _default_solver() -> SolveFn:
 def _write_trajectories(stage: Path, solution: Any, analytic: Any) -> None:
     if solution is not None and getattr(solution, "trajectory", None) is not None:
         solution.trajectory.write_csv(stage / "trajectory.csv")
-    if analytic is not None:
+    if analytic is not None and analytic.trajectory is not None:
         analytic.trajectory.write_csv(stage / "analytic.csv")
 
 

@@ -5,7 +5,8 @@ sources:
 
 * ``"analytic"`` - the seed's three-phase trajectory, mapped onto the rail (its angle profile
   kept and stretched over the nominal duration, the cart moved along the rail mostly while the
-  pendulum is raised, see :func:`onto_rail`);
+  pendulum is raised, see :func:`onto_rail`), whatever ``analytic.method`` says: the completed
+  five-phase trajectory leads to worse optima where there are obstacles (``docs/method.md``);
 * ``"pumping"`` - the pendulum swung at its natural frequency with a growing then decaying
   amplitude, the cart crossing the obstacles at the peak of the largest swing
   (:func:`pumping_guess`);

@@ -1,6 +1,8 @@
 """The body of ``summary.json``: a solution's figures beside the analytic trajectory's.
 
-Both trajectories are judged by the same code (:func:`cartpend_ocp.check.figures.figures`).
+Both trajectories are judged by the same code (:func:`cartpend_ocp.check.figures.figures`);
+the ``analytic`` block adds what the analytic method says of itself
+(:func:`cartpend_ocp.seed.method.describe`).
 """
 
 from __future__ import annotations
@@ -13,9 +15,24 @@ import numpy as np
 from cartpend_ocp.check.figures import figures
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.seed.method import describe, phases_of
 from cartpend_ocp.solve.result import Solution
 
 FUNCTION_TIMERS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")
+FIGURE_KEYS = (
+    "duration",
+    "objective",
+    "max_abs_force",
+    "rail_margin",
+    "rail_excursion",
+    "min_clearance",
+    "max_defect",
+    "feasible",
+    "violations",
+    "problems",
+)
+"""The keys of :func:`cartpend_ocp.check.figures.figures`: the analytic block has them, null
+(``feasible`` false, ``problems`` empty) when the method made no trajectory."""
 
 
 def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str, Any]:
@@ -23,9 +40,8 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
 
     Plain floats, ``None`` for nan.
 
-    ``analytic`` is an ``AnalyticSolution``, a :class:`Trajectory`, or ``None``; its block
-    also lists the trajectory's ``phases`` (``raise``, ``carry``, ``lower``: name, start, end
-    [s]), so that pictures of a run directory can mark them.
+    ``analytic`` is what :func:`cartpend_ocp.seed.method.analytic_solution` returns, a bare
+    :class:`Trajectory`, or ``None`` (:func:`analytic_block`).
     """
     check = solution.verification
     body: dict[str, Any] = {
@@ -47,16 +63,36 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
         "verification": _verification(check),
         "ipopt": ipopt_summary(solution.stats),
     }
-    trajectory = getattr(analytic, "trajectory", analytic)
-    body["analytic"] = _analytic_figures(scenario, trajectory) if trajectory is not None else None
+    body["analytic"] = analytic_block(scenario, analytic)
     return json_ready(body)
 
 
-def _analytic_figures(scenario: Scenario, trajectory: Trajectory) -> dict[str, Any]:
-    """:func:`figures` of the analytic trajectory plus its ``phases`` (name, start, end [s])."""
-    body = figures(scenario, trajectory)
-    body["phases"] = [{"name": p.name, "start": p.start, "end": p.end} for p in trajectory.phases]
-    return body
+def analytic_block(scenario: Scenario, analytic: Any) -> dict[str, Any] | None:
+    """The ``analytic`` block of ``summary.json`` (``docs/run-directory.md``).
+
+    The method's facts (:func:`~cartpend_ocp.seed.method.describe`: ``method``, ``status``,
+    ``reason``, ``forces_from``, phase forces, carry durations...), the trajectory's
+    :func:`figures` and its ``phases`` (name, start, end [s], for the pictures). With a
+    trajectory ``status`` is the verification's verdict: ``feasible`` when it passed, else
+    ``infeasible`` with the reason; without one, the figures are null and ``status`` says
+    why (``no_angle``, ``not_applicable``). A bare :class:`Trajectory` gets figures and
+    phases only; ``None`` gives ``None``.
+    """
+    if analytic is None:
+        return None
+    if isinstance(analytic, Trajectory):
+        return {**figures(scenario, analytic), "phases": phases_of(analytic)}
+    facts = describe(analytic)
+    trajectory = analytic.trajectory
+    if trajectory is None:
+        judged = {**dict.fromkeys(FIGURE_KEYS), "feasible": False, "problems": []}
+    else:
+        judged = figures(scenario, trajectory)
+        passed = bool(judged["feasible"])
+        facts["status"] = "feasible" if passed else "infeasible"
+        facts["reason"] = "" if passed else facts["reason"] or "; ".join(judged["problems"])
+    head = {key: facts.pop(key) for key in ("method", "status", "reason")}
+    return {**head, **judged, "phases": phases_of(trajectory), **facts}
 
 
 def mesh_summary(scenario: Scenario, solution: Solution) -> dict[str, Any]:

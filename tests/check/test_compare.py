@@ -9,11 +9,12 @@ from pathlib import Path
 import pytest
 from run_support import SUMMARY_KEYS
 
-from cartpend_ocp.check.figures import compare, objective_of
+from cartpend_ocp.check.figures import compare, figures, objective_of
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.seed.analytic import analytic_trajectory
+from cartpend_ocp.seed.complete import complete_trajectory
 from cartpend_ocp.solve.api import solve_scenario
-from cartpend_ocp.solve.summary import summarise
+from cartpend_ocp.solve.summary import analytic_block, summarise
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
@@ -76,3 +77,35 @@ def test_summary_of_a_failed_solve_has_nulls(wide):
     body = summarise(scenario, failed, analytic)
     json.dumps(body, allow_nan=False)
     assert body["status"] == "failed" and body["objective"] is None
+
+
+METHOD_KEYS = {"method", "status", "reason", "forces_from", "phase_forces", "carry_durations"}
+
+
+def test_the_analytic_block_keeps_its_keys_and_says_which_method(wide):
+    """Every key it had before ``analytic.method`` (the figures and the phases) is kept."""
+    scenario, _, analytic = wide
+    block = analytic_block(scenario, analytic)
+    assert set(block) >= set(figures(scenario, analytic.trajectory)) | {"phases"} | METHOD_KEYS
+    assert block["method"] == "seed" and block["status"] == "feasible" and block["feasible"]
+    assert block["forces_from"] == "frictionless formula" and block["reason"] == ""
+    assert block["objective"] == pytest.approx(objective_of(scenario, analytic.trajectory))
+
+
+def test_without_a_trajectory_the_block_has_every_key_and_says_why(default_scenario):
+    block = analytic_block(default_scenario, complete_trajectory(default_scenario))
+    wide = load_scenario(CONFIGS / "wide_limits.yaml")
+    seed = analytic_trajectory(wide)
+    assert set(block) == set(analytic_block(wide, seed))
+    assert block["status"] == "no_angle" and "no raise angle works" in block["reason"]
+    assert block["feasible"] is False and block["problems"] == [] and block["phases"] == []
+    numbers = set(figures(wide, seed.trajectory)) - {"feasible", "problems"}
+    assert all(block[key] is None for key in numbers)
+    json.dumps(block, allow_nan=False)
+
+
+def test_the_verification_has_the_last_word_on_feasibility(default_scenario):
+    """The seed's trajectory on the default course: infeasible, the reason from the method."""
+    block = analytic_block(default_scenario, analytic_trajectory(default_scenario))
+    assert block["status"] == "infeasible" and not block["feasible"]
+    assert "leaves the rail" in block["reason"]

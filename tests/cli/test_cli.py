@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import subprocess
 import sys
@@ -161,10 +162,13 @@ def test_solve_writes_a_complete_run_directory(solved):
     assert result.returncode == 0, result.stderr
     run = out / "kelly-swingup"
     assert {p.name for p in out.iterdir()} == {"kelly-swingup"}
-    assert {p.name for p in run.iterdir()} == RUN_FILES
+    # a swing-up is no task for the completed analytic method: no analytic.csv, and why
+    assert {p.name for p in run.iterdir()} == RUN_FILES - {"analytic.csv"}
     assert {p.name for p in (run / "plots").iterdir()} >= {"time_series.png", "geometry.png"}
     summary = json.loads((run / "summary.json").read_text())
     assert summary["status"] == "solved" and summary["name"] == "kelly-swingup"
+    assert summary["analytic"]["status"] == "not_applicable"
+    assert "swing-up" in summary["analytic"]["reason"]
     assert "kelly-swingup: solved" in result.stdout
     assert str(run.resolve()) in result.stdout.splitlines()[-1]
     assert result.stderr == ""
@@ -198,14 +202,36 @@ def test_an_unverified_solve_exits_1_and_records_why(tmp_path: Path, capsys):
 
 def test_analytic_prints_the_three_phases(tmp_path: Path, capsys):
     csv = tmp_path / "analytic.csv"
-    assert main(["analytic", str(CONFIGS / "obstacle_course.yaml"), "--csv", str(csv)]) == 0
+    seed = [str(CONFIGS / "obstacle_course.yaml"), "--method", "seed"]
+    assert main(["analytic", *seed, "--csv", str(csv)]) == 0
     text = capsys.readouterr().out
     for phase in ("raise", "carry", "lower"):
         assert phase in text
     assert Trajectory.read_csv(csv).phases == ()  # phases are not stored in the CSV
-    assert main(["analytic", str(CONFIGS / "obstacle_course.yaml"), "--json"]) == 0
+    assert main(["analytic", *seed, "--json"]) == 0
     body = json.loads(capsys.readouterr().out)
     assert [p["name"] for p in body["phases"]] == ["raise", "carry", "lower"]
+    assert body["method"] == "seed" and body["forces_from"] == "frictionless formula"
+
+
+def test_analytic_prints_the_five_phases_or_why_there_are_none(tmp_path: Path, capsys):
+    csv = tmp_path / "analytic.csv"
+    assert main(["analytic", str(CONFIGS / "two_posts.yaml"), "--csv", str(csv)]) == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[0] == "two-posts: completed five-phase analytic trajectory, feasible"
+    for phase in ("raise", "carry", "swing", "brake", "lower"):
+        assert any(line.split()[:1] == [phase] for line in text.splitlines()), phase
+    assert Trajectory.read_csv(csv).final == pytest.approx([3.15, math.pi, 0.0, 0.0], abs=1e-6)
+    csv.unlink()
+    default = str(CONFIGS / "obstacle_course.yaml")
+    assert main(["analytic", default, "--csv", str(csv)]) == 1
+    assert not csv.exists()
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "obstacle-course: no completed five-phase analytic trajectory: no_angle"
+    assert "leave the rail" in lines[1] and "need more force" in lines[1]
+    assert main(["analytic", default, "--json"]) == 1
+    body = json.loads(capsys.readouterr().out)
+    assert body["status"] == "no_angle" and body["phases"] == [] and body["blocked_by"]
 
 
 @pytest.mark.parametrize("start", ["own", "neighbour"])
@@ -238,7 +264,7 @@ def test_feasibility_mode_records_a_zero_objective_and_explains_a_failure(tmp_pa
 
 
 def test_analytic_says_plainly_that_it_leaves_the_rail(capsys):
-    assert main(["analytic", str(CONFIGS / "obstacle_course.yaml")]) == 0
+    assert main(["analytic", str(CONFIGS / "obstacle_course.yaml"), "--method", "seed"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert any(line.split() == ["on", "the", "rail", "NO"] for line in lines)
     assert any(line.split() == ["within", "|F|", "max", "yes"] for line in lines)

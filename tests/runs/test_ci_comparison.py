@@ -22,12 +22,14 @@ from pictures_support import ROOT, assert_real_image
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES as TOL
 from cartpend_ocp.cli.main import main
 from cartpend_ocp.runs.report import limit_excess, write_report
-from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.names import safe_name
 
 SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
 LIMIT_TOLERANCE = {"rail": TOL.rail, "clearance": TOL.clearance, "force": TOL.force}
 """Excess over a limit still counted as within it: the verification's own tolerances."""
+COMPLETED = ["wide_limits_rest", "two_posts", "no_obstacles"]
+"""Shipped scenarios where the completed five-phase method applies and is feasible."""
 
 pytestmark = pytest.mark.slow
 
@@ -83,9 +85,40 @@ def test_some_shipped_scenario_has_a_feasible_analytic_trajectory(runs):
     assert feasible, "no scenario exercises the objective comparison"
 
 
+@pytest.mark.parametrize("stem", COMPLETED)
+def test_the_completed_method_is_feasible_with_its_cost_beside_the_optimum(runs, stem):
+    summary = summary_of(runs, stem)
+    analytic = summary["analytic"]
+    assert analytic["method"] == "complete" and analytic["status"] == "feasible"
+    assert analytic["feasible"], analytic["problems"]
+    assert [p["name"] for p in analytic["phases"]] == ["raise", "carry", "swing", "brake", "lower"]
+    assert analytic["violations"]["boundary"] < 1e-6  # at rest at the goal
+    assert (runs[stem] / "analytic.csv").exists()
+    text = (report_dir() / "report.md").read_text()
+    assert (
+        f"Analytic trajectory (complete method): feasible, objective "
+        f"{analytic['objective']:.4g} against the optimum's {summary['objective']:.4g}"
+    ) in text
+
+
+def test_on_the_default_course_the_report_says_why_the_method_does_not_apply(runs):
+    summary = summary_of(runs, "obstacle_course")
+    analytic = summary["analytic"]
+    assert analytic["method"] == "complete" and analytic["status"] == "no_angle"
+    assert "leave the rail" in analytic["reason"] and "need more force" in analytic["reason"]
+    assert not (runs["obstacle_course"] / "analytic.csv").exists()
+    assert summary["status"] == "solved"  # the optimal solve is unaffected
+    text = (report_dir() / "report.md").read_text()
+    assert f"Analytic trajectory (complete method): none, no_angle: {analytic['reason']}." in text
+
+
 @pytest.mark.parametrize("config", SHIPPED, ids=lambda p: p.stem)
 def test_analytic_violations_reported_as_numbers(runs, config):
     analytic = summary_of(runs, config.stem)["analytic"]
+    if not analytic["phases"]:
+        assert analytic["status"] in ("no_angle", "not_applicable") and analytic["reason"]
+        assert analytic["violations"] is None and not analytic["feasible"]
+        return
     amounts = analytic["violations"]
     assert set(amounts) >= {"rail", "force", "clearance"}
     for name, amount in amounts.items():
@@ -100,7 +133,8 @@ def test_report_has_two_rows_per_scenario_and_real_pictures(runs):
     for stem in runs:
         name = summary_of(runs, stem)["name"]
         rows = [line for line in text.splitlines() if line.startswith(f"| {name} |")]
-        assert [row.split(" | ")[1] for row in rows] == ["optimal", "analytic"], name
+        method = summary_of(runs, stem)["analytic"]["method"]
+        assert [row.split(" | ")[1] for row in rows] == ["optimal", f"analytic ({method})"], name
     links = re.findall(r"!\[[^]]*\]\(([^)]+\.png)\)", text)
     assert len(links) == 3 * len(runs)
     for link in links:

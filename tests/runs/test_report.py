@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -83,3 +84,36 @@ def test_pictures_linked_relative_to_the_report(run_dir, tmp_path):
     assert links == ["../runs/obstacle-course/plots/geometry.png"]
     assert all((path.parent / link).exists() for link in links)
     assert "max_defect = 2e-07" in path.read_text()
+
+
+def test_an_analytic_method_without_a_trajectory_says_why(run_dir, tmp_path):
+    summary = json.loads((run_dir / "summary.json").read_text())
+    figures = ("duration", "objective", "max_abs_force", "rail_margin", "min_clearance")
+    summary["analytic"] = {
+        **dict.fromkeys(figures),
+        "method": "complete",
+        "status": "no_angle",
+        "reason": "no raise angle works: all leave the rail",
+        "feasible": False,
+        "violations": None,
+        "phases": [],
+    }
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+    (run_dir / "analytic.csv").unlink()
+    text = report.write_report([run_dir], tmp_path / "report.md").read_text()
+    row = next(line for line in text.splitlines() if "| analytic" in line).strip("|").split(" | ")
+    assert row[1:4] == ["analytic (complete)", "no_angle", "—"]
+    assert row[-1].strip() == "— (no trajectory)"
+    assert (
+        "Analytic trajectory (complete method): none, no_angle: no raise angle works: all "
+        "leave the rail." in text
+    )
+
+
+def test_a_feasible_analytic_trajectory_has_its_cost_beside_the_optimum():
+    summary = {"objective": 12.5, "analytic": {"method": "complete", "status": "feasible"}}
+    summary["analytic"].update(objective=50.0, feasible=True, phases=[{"name": "raise"}])
+    assert report.analytic_verdict(summary) == (
+        "Analytic trajectory (complete method): feasible, objective 50 against the optimum's "
+        "12.5 (4.00 times)."
+    )

@@ -120,3 +120,28 @@ def test_summaries_are_strict_json(tmp_path: Path):
     }
     os.rename(tmp_path / "s.json", tmp_path / "summary.json")
     assert read_summary(tmp_path)["a"] is None
+
+
+def test_where_the_analytic_method_does_not_apply_the_run_still_says_why(tmp_path: Path):
+    """A free goal position is no task for the completed method: no ``analytic.csv``, the
+    ``analytic`` block says why, and the optimal solve is the one the seed's method gets."""
+    results = {}
+    for method in ("complete", "seed"):
+        data = small(name=method, analytic={"method": method})
+        data["task"]["goal"]["x"] = None
+        stage = stage_dir(tmp_path, method)
+        summary = produce_run(parse_scenario(data), stage, solve_fn=real_solve, plots=False)
+        results[method] = (stage, summary)
+    stage, summary = results["complete"]
+    analytic = summary["analytic"]
+    assert analytic["method"] == "complete" and analytic["status"] == "not_applicable"
+    assert analytic["reason"].startswith("task.goal.x: free")
+    assert analytic["feasible"] is False and analytic["objective"] is None
+    assert analytic["phases"] == [] and analytic["forces_from"] is None
+    assert not (stage / "analytic.csv").exists() and (stage / "trajectory.csv").exists()
+    seed_stage, seed = results["seed"]
+    assert (seed_stage / "analytic.csv").exists() and seed["analytic"]["method"] == "seed"
+    assert set(seed["analytic"]) == set(analytic)
+    assert summary["status"] == seed["status"] == "solved"
+    for key in ("objective", "iterations", "final_time"):
+        assert summary[key] == seed[key], key

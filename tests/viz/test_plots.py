@@ -17,6 +17,7 @@ from pictures_support import (
     synthetic_run,
 )
 
+from cartpend_ocp.physics.trajectory import Phase
 from cartpend_ocp.runs import record
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.viz import geometry, phase, style, time_series
@@ -55,6 +56,17 @@ def test_time_series_draws_limits_and_phase_boundaries(scenario, pair):
     assert {t.get_text() for t in x_axes.texts} >= {"raise", "carry", "lower"}
     labels = [t.get_text() for t in figure.legends[0].get_texts()]
     assert labels[:2] == ["optimal", "analytic"]
+
+
+def test_time_series_marks_the_five_phases_of_the_completed_method(scenario, pair):
+    optimal, analytic = pair
+    names = ("raise", "carry", "swing", "brake", "lower")
+    fifth = analytic.duration / 5
+    spans = tuple(Phase(name, k * fifth, (k + 1) * fifth) for k, name in enumerate(names))
+    figure = time_series.plot_time_series(scenario, [optimal, replace(analytic, phases=spans)])
+    x_axes = figure.axes[0]
+    assert {t.get_text() for t in x_axes.texts} >= set(names)
+    assert _vertical_levels(x_axes) >= {p.end for p in spans[:-1]}
 
 
 def test_time_series_axes_carry_units(scenario, pair):
