@@ -32,7 +32,7 @@ FD_STEP = 1e-6
 """Finite-difference step [s] of the carries' Jacobian."""
 FRICTION_CARRY_DT = DT / 8
 """Node spacing [s] of a carry with cart friction: its force varies with the cart's speed,
-and held between nodes (the contract's CSV) it makes the re-integrated trajectory drift by
+and held between nodes (the CSV's meaning) it makes the re-integrated trajectory drift by
 ~h^2 (6e-5 rad/s at the end of a friction course at 5 ms, 1e-6 at 0.625 ms)."""
 
 
