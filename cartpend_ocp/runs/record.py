@@ -92,6 +92,11 @@ def _with_phases(analytic: Trajectory, scenario: Scenario, summary: dict) -> Tra
 
 
 def _recompute_phases(scenario: Scenario) -> tuple[Phase, ...]:
+    """The seed's three phases, for a run directory whose summary does not list them.
+
+    Only run directories from before the summary stored the phases lack them, and those were
+    written by the seed's three-phase method.
+    """
     try:
         from cartpend_ocp.seed.analytic import analytic_trajectory
 
