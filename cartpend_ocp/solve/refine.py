@@ -23,7 +23,7 @@ from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.result import Solution
-from cartpend_ocp.solve.single import solve_problem
+from cartpend_ocp.solve.single import mesh_structure, solve_problem
 
 MAX_ROUNDS = 4
 """Most refinement rounds."""
@@ -95,9 +95,7 @@ def split(fractions: np.ndarray, marked: np.ndarray) -> np.ndarray:
 
 def refined_structure(scenario: Scenario, fractions: np.ndarray) -> Structure:
     """The scenario's structure on the mesh ``fractions``."""
-    base = Structure.of(scenario)
-    shares = tuple(float(f) for f in fractions)
-    return replace(base, intervals=len(shares), fractions=shares)
+    return mesh_structure(scenario, fractions)
 
 
 def _fractions(solution: Solution) -> np.ndarray:

@@ -104,16 +104,23 @@ class Attempt:
 
 @dataclass(frozen=True, eq=False)
 class Iterate:
-    """A primal-dual point of the NLP: variables, bound and constraint multipliers."""
+    """A primal-dual point of the NLP: variables, bound and constraint multipliers.
+
+    ``fractions`` is the mesh the point belongs to (each interval's share of the horizon;
+    empty: the uniform mesh of the scenario it is offered to), so that a point solved on a
+    refined mesh can warm-start a neighbour on that mesh.
+    """
 
     x: np.ndarray
     lam_x: np.ndarray
     lam_g: np.ndarray
+    fractions: tuple[float, ...] = ()
 
     @classmethod
-    def of(cls, result: dict[str, Any]) -> Iterate:
-        """From an ``nlpsol`` result."""
-        return cls(*(np.asarray(result[k]).ravel() for k in ("x", "lam_x", "lam_g")))
+    def of(cls, result: dict[str, Any], fractions: tuple[float, ...] = ()) -> Iterate:
+        """From an ``nlpsol`` result on the mesh ``fractions``."""
+        x, lam_x, lam_g = (np.asarray(result[k]).ravel() for k in ("x", "lam_x", "lam_g"))
+        return cls(x, lam_x, lam_g, tuple(fractions))
 
     def arguments(self) -> dict[str, np.ndarray]:
         """The ``nlpsol`` arguments starting from this point."""

@@ -10,6 +10,8 @@ the verification passed.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -36,6 +38,8 @@ STATUS_OF = {
     "Maximum_Iterations_Exceeded": "max_iter",
 }
 """The statuses of Ipopt's other returns (all else: ``failed``)."""
+MESH_MATCH = 1e-9
+"""Largest difference of horizon shares for two mesh nodes to count as the same."""
 OUT_OF_TIME = "User_Requested_Stop"
 """Ipopt's return when the solver's deadline stopped it."""
 
@@ -83,6 +87,7 @@ def solve_problem(
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, context.tolerances)
     status, message = _status(stats, check)
+    fractions = tuple(float(f) for f in problem.fractions)
     return Solution(
         status=status,
         message=message,
@@ -96,21 +101,46 @@ def solve_problem(
         verification=check,
         warm_start="neighbour" if iterate else name,
         log=read_log(entry.log_path, offset),
-        iterate=Iterate.of(result),
-        fractions=tuple(float(f) for f in problem.fractions),
+        iterate=Iterate.of(result, fractions),
+        fractions=fractions,
     )
 
 
 def solve_from_neighbour(scenario: Scenario, neighbour: Iterate, context: SolveContext) -> Solution:
     """One solve of ``scenario`` from a neighbouring run's primal-dual point.
 
+    On the neighbour's mesh when that refines the scenario's own (a neighbour whose solve
+    was refined, :mod:`cartpend_ocp.solve.refine`), else on the scenario's own mesh;
     ``failed`` for a point of another size.
     """
-    problem = context.cache.problem(Structure.of(scenario))
+    problem = context.cache.problem(neighbour_structure(scenario, neighbour.fractions))
     if neighbour.x.size != problem.size:
         message = f"neighbour's iterate has {neighbour.x.size} variables, the NLP {problem.size}"
         return Solution("failed", message, warm_start="neighbour")
     return solve_problem(problem, scenario, None, "neighbour", context, iterate=neighbour)
+
+
+def neighbour_structure(scenario: Scenario, fractions: Sequence[float]) -> Structure:
+    """The structure a neighbour's point on the mesh ``fractions`` is solved on.
+
+    The scenario's own on that mesh when it has every node of the scenario's uniform mesh
+    and more (it refines it, as :mod:`cartpend_ocp.solve.refine` does), else the scenario's
+    own.
+    """
+    own = Structure.of(scenario)
+    fractions = np.asarray(fractions, dtype=float)
+    if fractions.size <= own.intervals:
+        return own
+    nodes = np.concatenate([[0.0], np.cumsum(fractions)])
+    uniform = np.linspace(0.0, 1.0, own.intervals + 1)
+    gaps = np.min(np.abs(uniform[:, None] - nodes[None, :]), axis=1)
+    return mesh_structure(scenario, fractions) if np.all(gaps < MESH_MATCH) else own
+
+
+def mesh_structure(scenario: Scenario, fractions: np.ndarray) -> Structure:
+    """The scenario's structure on the mesh ``fractions`` (each interval's share, sum 1)."""
+    shares = tuple(float(f) for f in fractions)
+    return replace(Structure.of(scenario), intervals=len(shares), fractions=shares)
 
 
 def _start(problem: CollocationProblem, scenario: Scenario, guess: Trajectory) -> np.ndarray:
