@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.cli import commands as commands_
+from cartpend_ocp.cli import tracking as tracking_
 from cartpend_ocp.cli.commands import BAD_INPUT, INTERNAL_ERROR, INTERRUPTED, PROG, BadInputError
 from cartpend_ocp.runs.plan import BATCH_WARM_STARTS, CHAIN_LENGTH
 
@@ -81,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
             "solve configs/obstacle_course.yaml --out runs",
             "batch configs/sweeps/pendulum_mass.yaml --workers 4",
             "plot runs/obstacle-course",
+            "track runs/obstacle-course --plant configs/plants/aau_rig.yaml",
         )
         + "\n\nexit codes: 0 solved, 1 not verified, 2 bad input, 70 internal error, "
         "130 interrupted",
@@ -88,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
-    for add in (_add_solve, _add_analytic, _add_batch, _add_plot, _add_animate, _add_portrait):
+    adders = (_add_solve, _add_analytic, _add_batch, _add_plot, _add_animate, _add_portrait)
+    for add in (*adders, _add_track):
         add(commands)
     return parser
 
@@ -240,6 +243,20 @@ def _add_portrait(commands: Subparsers) -> None:
         help="overlay this run's trajectories (repeatable)",
     )
     sub.add_argument("--out", type=Path, metavar="PATH", help="PNG (default <name>-portrait.png)")
+
+
+def _add_track(commands: Subparsers) -> None:
+    sub = _command(
+        commands,
+        "track",
+        "Design the rig's tracking controller along a run's verified trajectory, try it on a "
+        "Monte Carlo of plants that differ from the model (closed loop and open loop), and "
+        "write RUN_DIR/tracking/: gains.csv, gains.c, summary.json, plots/. Exit 0 when the "
+        "closed loop reaches --target (or none is asked), 1 when not, 2 for bad input.",
+        tracking_.EXAMPLES,
+        tracking_.track_command,
+    )
+    tracking_.add_track(sub)
 
 
 def _add_out(sub: argparse.ArgumentParser) -> None:

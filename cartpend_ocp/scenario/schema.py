@@ -26,6 +26,7 @@ from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
 from cartpend_ocp.physics.obstacles import Box, Circle, Obstacle, rod_distance
 from cartpend_ocp.scenario.errors import show
 from cartpend_ocp.scenario.options import option_problems
+from cartpend_ocp.scenario.tracking import PlantConfig, TrackingConfig, plant_problems
 from cartpend_ocp.scenario.types import (
     FiniteFloat,
     Length,
@@ -322,6 +323,10 @@ class Scenario(Strict):
     analytic: AnalyticConfig = AnalyticConfig()
     ocp: OcpConfig = OcpConfig()
     solver: SolverConfig = SolverConfig()
+    tracking: TrackingConfig = TrackingConfig()
+    """the rig's tracking controller along the plan (``cartpend-ocp track``)"""
+    plant: PlantConfig = PlantConfig()
+    """the plant the controller's Monte Carlo is run on (``cartpend-ocp track``)"""
 
     @field_validator("name")
     @classmethod
@@ -333,6 +338,7 @@ class Scenario(Strict):
     @model_validator(mode="after")
     def _physical(self) -> Scenario:
         problems = list(boundary_problems(self.model, self.limits, self.task, self.obstacles))
+        problems += plant_problems(self.model, self.plant)
         if problems:
             raise ValueError("; ".join(problems))
         return self

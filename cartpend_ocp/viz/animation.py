@@ -43,6 +43,8 @@ BOB_RADIUS = 0.018
 CART_SIZE = (0.09, 0.045)
 """Drawn width and height of the cart [m]."""
 FORCE_COLOR = "#1a9850"
+GHOST_COLOR = "#404040"
+"""The ghost's rod and bob outline."""
 ARROW_LENGTH = 0.25
 """Arrow length [m] drawn for the trajectory's peak force (the number is in the corner)."""
 
@@ -70,6 +72,8 @@ class Scene:
     others : further trajectories whose bob paths are drawn faintly for comparison.
     speed : shown in the time stamp when not 1.
     dpi : resolution; the figure is 9 in wide.
+    ghost : a trajectory whose rod and bob move faintly beside the one shown, at the same
+        time (a plan beside a run that tracks it); it rests at its end after it.
     """
 
     def __init__(
@@ -80,10 +84,12 @@ class Scene:
         *,
         speed: float = 1.0,
         dpi: float = 100,
+        ghost: Trajectory | None = None,
     ) -> None:
         self.scenario = scenario
         self.trajectory = trajectory
         self.speed = speed
+        self.ghost = ghost
         xlim, ylim = geometry_limits(scenario, [trajectory], margin=0.09)
         aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
         with mpl.rc_context(RC):
@@ -111,6 +117,7 @@ class Scene:
                 linewidth=1.2,
                 label=f"{style['label']} bob path",
             )
+        self._ghost_parts = self._build_ghost() if self.ghost is not None else ()
         style = trajectory_style(self.trajectory)
         self._trace_t = dense_times(self.trajectory)
         self._trace_bob = bob_path(self.scenario, self.trajectory.state_at(self._trace_t))
@@ -141,6 +148,29 @@ class Scene:
         self.figure.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=9)
         ax.set_title(f"{self.scenario.name}: {style['label']} trajectory")
 
+    def _build_ghost(self) -> tuple[Artist, Artist]:
+        """The ghost's rod and bob: dashed, and a ring about the bob, over the moving rig."""
+        label = trajectory_style(self.ghost)["label"]
+        rod = self.ax.plot([], [], color=GHOST_COLOR, linewidth=1.5, linestyle="--", zorder=13)[0]
+        bob = CirclePatch(
+            (0, 0),
+            1.5 * BOB_RADIUS,
+            facecolor="none",
+            edgecolor=GHOST_COLOR,
+            linewidth=1.5,
+            zorder=13,
+            label=f"{label} at the same time",
+        )
+        self.ax.add_patch(bob)
+        return rod, bob
+
+    def _show_ghost(self, time: float) -> None:
+        state = self.ghost.state_at(min(time, self.ghost.t[-1]))[0]
+        bob = bob_path(self.scenario, state[None, :])[0]
+        rod, circle = self._ghost_parts
+        rod.set_data([state[0], bob[0]], [0, bob[1]])
+        circle.set_center(tuple(bob))
+
     def _fit_above_legend(self) -> None:
         """Lay the axes out in the space the legend (at the bottom) leaves free."""
         figure = self.figure
@@ -161,6 +191,8 @@ class Scene:
         past = self._trace_bob[self._trace_t < time]
         self.trace.set_data(*np.vstack([past, bob]).T)
         self._show_force(x, float(trajectory.force_at(time)))
+        if self.ghost is not None:
+            self._show_ghost(time)
         elapsed = time - trajectory.t[0]
         suffix = "" if self.speed == 1 else f"  (speed ×{self.speed:g})"
         self.stamp.set_text(
@@ -210,7 +242,7 @@ class Scene:
         legend, below the axes, stays in the background.
         """
         moving = (self.trace, self.cart, self.rod, self.bob, self.arrow)
-        moving += (self.stamp, self.force_text)
+        moving += (self.stamp, self.force_text, *self._ghost_parts)
         children = [a for a in self.ax.get_children() if a is not self.ax.patch]
         ordered = sorted(children, key=attrgetter("zorder"))  # stable, as in Axes.draw
         first = min(ordered.index(artist) for artist in moving)
@@ -226,6 +258,7 @@ def animate(
     fps: float = 25,
     others: Sequence[Trajectory] = (),
     dpi: float = 100,
+    ghost: Trajectory | None = None,
 ) -> Path:
     """Write an animation of ``trajectory`` to ``path`` (``.gif``, or ``.mp4`` with ffmpeg).
 
@@ -238,6 +271,7 @@ def animate(
     fps : frames per second of playback.
     others : trajectories whose bob paths are drawn faintly for comparison.
     dpi : resolution (the figure is 9 in wide).
+    ghost : a trajectory shown moving faintly beside it (:class:`Scene`).
 
     Returns
     -------
@@ -247,7 +281,9 @@ def animate(
     _check_format(path.suffix.lower())
     times = frame_times(trajectory, speed, fps)
     trajectory = tabulated(trajectory, times)  # every frame's state in one evaluation
-    scene = Scene(scenario, trajectory, others, speed=speed, dpi=dpi)
+    if ghost is not None:
+        ghost = tabulated(ghost, np.minimum(times, ghost.t[-1]))
+    scene = Scene(scenario, trajectory, others, speed=speed, dpi=dpi, ghost=ghost)
     scene.decimals = _decimals(times)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{path.stem}.partial{path.suffix}")

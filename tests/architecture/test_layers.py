@@ -22,9 +22,10 @@ BELOW = {
     "nlp": {"physics", "scenario"},
     "check": {"physics", "scenario"},
     "solve": {"physics", "scenario", "seed", "nlp", "check"},
-    "viz": {"physics", "scenario", "seed", "check", "solve"},
-    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "viz"},
-    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "viz", "runs"},
+    "control": {"physics", "scenario", "nlp", "check", "solve"},
+    "viz": {"physics", "scenario", "seed", "check", "solve", "control"},
+    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz"},
+    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz", "runs"},
 }
 """Each room and the rooms it may import (the rest of its own room aside)."""
 
