@@ -92,10 +92,16 @@ def design(
     Raises
     ------
     TrackingError
-        When the plan does not start at 0 or does not end at rest in an equilibrium.
+        When the plan does not start at 0 or does not end at rest in an equilibrium, or the
+        hold is shorter than the delay.
     """
     goal = _goal(plan, model)
     h = settings.period
+    if settings.hold < settings.delay * h - 1e-12:
+        raise TrackingError(
+            f"tracking.hold: {settings.hold:g} s is shorter than the delay ({settings.delay} "
+            f"samples, {settings.delay * h:g} s): the last row would not be the goal"
+        )
     count = math.ceil((plan.duration + settings.hold) / h - 1e-9) + 1
     t = np.arange(count) * h
     reference = reference_states(plan, goal, t)
