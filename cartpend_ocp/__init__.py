@@ -14,7 +14,9 @@ The public API is here::
     check = verify(scenario, seed.trajectory)    # re-simulated between the nodes
 
 The rooms below it (``cartpend_ocp.physics``, ``.scenario``, ``.seed``, ``.nlp``, ``.check``,
-``.solve``, ``.viz``, ``.runs``, ``.cli``) are described in ``docs/architecture.md``.
+``.solve``, ``.control``, ``.viz``, ``.runs``, ``.cli``) are described in
+``docs/architecture.md``; the rig's tracking controller is ``cartpend_ocp.control``
+(``docs/tracking.md``).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ _LAZY = {
     "load_run": "cartpend_ocp.runs.record",
     "plot_run": "cartpend_ocp.runs.record",
     "animate_run": "cartpend_ocp.runs.record",
+    "track_run": "cartpend_ocp.runs.tracking",
 }
 """Names whose rooms import matplotlib or the worker machinery: loaded on first use."""
 
