@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import tracking_suite
 from suites import fitted_exponent
 
 NOTE = (
@@ -121,6 +122,8 @@ def markdown(r: dict[str, Any]) -> str:
         "## Time to accuracy (Kelly, verified interval defect < 1e-6)\n",
         accuracy_table(r["accuracy"]),
     ]
+    if r.get("tracking"):
+        parts.append(tracking_suite.markdown(r["tracking"]))
     return "\n".join(parts)
 
 

@@ -38,6 +38,7 @@ PLANS = {
         "picture_runs": [("kelly", 12, 50, "linear"), ("course", 4, 100, "analytic")],
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
+        "tracking": {"runs": 200, "seed": 12345, "repeats": 3, "friction": True},
     },
     "quick": {
         "repeats": 3,
@@ -51,6 +52,7 @@ PLANS = {
         "picture_runs": [("kelly", 2, 40, "linear")],
         "degrees": [2, 3, 4],
         "accuracy_meshes": [20, 40, 80, 160],
+        "tracking": {"runs": 20, "seed": 12345, "repeats": 1, "friction": False},
     },
 }
 
@@ -60,8 +62,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a smaller plan (about a minute)")
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
+    parser.add_argument(
+        "--suite",
+        choices=("tracking",),
+        help="run this suite alone and write <suite>.json and <suite>.md (results.* untouched)",
+    )
     args = parser.parse_args(argv)
     mode = "quick" if args.quick else "full"
+    if args.suite:
+        return run_suite(args.suite, mode, PLANS[mode], args.out)
     results = run_plan(mode, PLANS[mode])
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
@@ -72,9 +81,28 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
+    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out``."""
+    import tracking_suite
+
+    begin = time.perf_counter()
+    result = {"mode": mode, "machine": _machine(), name: tracking_suite.tracking(**plan[name])}
+    result["seconds"] = time.perf_counter() - begin
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1, default=float) + "\n")
+    load = ", ".join(f"{x:.2f}" for x in result["machine"]["load_average"])
+    head = (
+        f"# cartpend_ocp {name} benchmark ({mode} mode, {result['seconds']:.0f} s, load {load})\n\n"
+    )
+    (out / f"{name}.md").write_text(head + tracking_suite.markdown(result[name]))
+    print(f"wrote {out / name}.md and {name}.json in {result['seconds']:.0f} s")
+    return 0
+
+
 def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
     """Every suite of the plan; the results as plain data."""
     import suites
+    import tracking_suite
 
     begin = time.perf_counter()
     out: dict[str, Any] = {"mode": mode, "plan": plan, "machine": _machine()}
@@ -108,6 +136,7 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         "pictures": lambda: suites.pictures(plan["picture_runs"]),
         "parallel_capacity": suites.parallel_capacity,
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
+        "tracking": lambda: tracking_suite.tracking(**plan["tracking"]),
     }
     for name, step in steps.items():
         started = time.perf_counter()

@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
-SECTIONS = ("baseline", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy")
+SECTIONS = (
+    "baseline", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy", "tracking",
+)  # fmt: skip
 
 
 @pytest.mark.slow

@@ -195,15 +195,22 @@ def _check_batch_options(args: argparse.Namespace) -> None:
         problems.append(f"--timeout: must be > 0 seconds, got {args.timeout:g}")
     if args.chain_length < 1:
         problems.append(f"--chain-length: must be at least 1, got {args.chain_length}")
-    if args.scheduler:
-        from cartpend_ocp.runs.batch import import_distributed
-
-        try:
-            import_distributed()
-        except ImportError as err:
-            problems.append(str(err))
+    problems += scheduler_problems(args.scheduler)
     if problems:
         raise BadInputError(problems)
+
+
+def scheduler_problems(scheduler: str | None) -> list[str]:
+    """Why ``--scheduler`` cannot be used (Dask distributed is not installed), if given."""
+    if not scheduler:
+        return []
+    from cartpend_ocp.runs.batch import import_distributed
+
+    try:
+        import_distributed()
+    except ImportError as err:
+        return [str(err)]
+    return []
 
 
 def _batch_body(result: Any) -> dict[str, Any]:

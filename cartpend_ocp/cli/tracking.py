@@ -12,7 +12,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.cli.commands import NOT_VERIFIED, SOLVED, BadInputError, print_json
+from cartpend_ocp.cli.commands import (
+    NOT_VERIFIED,
+    SOLVED,
+    BadInputError,
+    print_json,
+    scheduler_problems,
+)
 
 EXAMPLES = (
     "track runs/obstacle-course",
@@ -98,13 +104,7 @@ def _check(args: argparse.Namespace) -> None:
         problems.append(f"--target: must lie in (0, 1], got {args.target:g}")
     if args.plant is not None and not args.plant.is_file():
         problems.append(f"--plant {args.plant}: no such file")
-    if args.scheduler:
-        from cartpend_ocp.runs.batch import import_distributed
-
-        try:
-            import_distributed()
-        except ImportError as err:
-            problems.append(str(err))
+    problems += scheduler_problems(args.scheduler)
     if problems:
         raise BadInputError(problems)
 

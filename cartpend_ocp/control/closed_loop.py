@@ -89,6 +89,13 @@ class Runs:
         """(R,) least distance of the cart inside the rail [m]."""
         return np.min(self.rail_margins, axis=1)
 
+    def take(self, index: slice | np.ndarray) -> Runs:
+        """The runs at ``index``."""
+        fields = self.__dataclass_fields__
+        return Runs(
+            **{n: None if getattr(self, n) is None else getattr(self, n)[index] for n in fields}
+        )
+
     @classmethod
     def joined(cls, parts: list[Runs]) -> Runs:
         """The runs of ``parts`` in order."""
@@ -109,7 +116,7 @@ def simulate_runs(
     geometry: Geometry,
     *,
     substeps: int,
-    feedback: bool = True,
+    feedback: bool | np.ndarray = True,
     force_limit: float | None = None,
     keep: bool = False,
     compiled: bool = True,
@@ -125,7 +132,7 @@ def simulate_runs(
     unit_noise : (R, n, 2) standard normal numbers of the readings, n = ``table.rows``.
     geometry : obstacles and rail.
     substeps : RK4 steps per period (:func:`~.plant.substeps_needed`).
-    feedback : False: open loop, the feedforward alone.
+    feedback : False: open loop, the feedforward alone; or per run (R,).
     force_limit : the actuator's saturation [N]; None: the table's.
     keep : keep the states at the samples and the forces (for pictures).
     compiled : compile the plant's substep to C
@@ -135,6 +142,7 @@ def simulate_runs(
     limit = table.force_limit if force_limit is None else force_limit
     state = np.broadcast_to(np.asarray(start, dtype=float), (runs, 4)).copy()
     estimator = _Estimator(sensor, state, h)
+    closed = np.broadcast_to(np.asarray(feedback, dtype=bool), (runs,))
     step = period_function(geometry.kinds, substeps, runs, compiled)
     parameters, shape = parameter_matrix(plants), geometry.vector()
     clearance = _initial_clearance(geometry, plants, state)
@@ -145,10 +153,11 @@ def simulate_runs(
         if keep:
             states[:, i] = state
         estimate = estimator.update(state, unit_noise[:, i])
-        force = table.feedforward[i] * np.ones(runs)
-        if feedback:
+        force = np.full(runs, table.feedforward[i])
+        if np.any(closed):
             # elementwise, not a matrix product: each run's sum is the same in any batch
-            force = force - np.sum((estimate - table.reference[i]) * table.gains[i], axis=1)
+            correction = np.sum((estimate - table.reference[i]) * table.gains[i], axis=1)
+            force = np.where(closed, force - correction, force)
         force = np.clip(force, -limit, limit)
         forces[:, i] = force
         end, least, inside = step(state.T, force[None, :], parameters, h, shape)

@@ -99,7 +99,11 @@ class Success:
 
 @dataclass(frozen=True, eq=False)
 class Job:
-    """Runs ``first .. first + count - 1`` of a Monte Carlo, for one worker."""
+    """Runs ``first .. first + count - 1`` of a Monte Carlo, for one worker.
+
+    ``loops`` says which loops to simulate, in order: True closed, False open (the
+    feedforward alone); they are simulated side by side in one vector.
+    """
 
     table: GainTable
     nominal: PlantParameters
@@ -109,14 +113,18 @@ class Job:
     seed: int
     first: int
     count: int
-    feedback: bool
+    loops: tuple[bool, ...] = (True, False)
     keep: bool = False
 
 
-def run_job(job: Job) -> Runs:
-    """Simulate a job's runs (one numpy vector): a picklable function for executors."""
+def run_job(job: Job) -> tuple[Runs, ...]:
+    """Simulate a job's runs, one vector for all its loops; the runs of each loop, in order.
+
+    A picklable function of a picklable job, for any ``concurrent.futures`` executor.
+    """
     numbers = np.arange(job.first, job.first + job.count)
-    plants = draw(job.nominal, dict(job.spec.parameters), job.seed, numbers, job.spec.smoothing)
+    variations = dict(job.spec.parameters)
+    plants = draw(job.nominal, variations, job.seed, numbers, job.spec.smoothing)
     noise = np.stack(
         [
             run_generator(job.seed, int(k), "noise").standard_normal((job.table.rows, 2))
@@ -124,20 +132,23 @@ def run_job(job: Job) -> Runs:
         ]
     )
     substeps = job.spec.substeps or substeps_needed(
-        stiffest(job.nominal, dict(job.spec.parameters), job.spec.smoothing), job.table.period
+        stiffest(job.nominal, variations, job.spec.smoothing), job.table.period
     )
-    return simulate_runs(
+    copies = len(job.loops)
+    every = np.tile(np.arange(job.count), copies)
+    runs = simulate_runs(
         job.table,
-        plants,
+        plants.take(every),
         job.start,
         job.spec.sensor,
-        noise,
+        noise[every],
         job.geometry,
         substeps=substeps,
-        feedback=job.feedback,
+        feedback=np.repeat(np.asarray(job.loops, dtype=bool), job.count),
         force_limit=job.spec.force_limit,
         keep=job.keep,
     )
+    return tuple(runs.take(slice(i * job.count, (i + 1) * job.count)) for i in range(copies))
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,28 +224,23 @@ def monte_carlo(
     open_loop : also simulate the feedforward alone.
     keep : keep every run's states and forces (pictures).
     executor : where the jobs run (None: here, one after the other).
-    jobs : how many jobs the runs are cut into, per loop.
+    jobs : how many jobs the runs are cut into (each simulates its runs closed and open loop
+        side by side, in one vector).
     start : (4,) the initial state; default the table's first reference (the plan's start
         when that is at rest, as every scenario's start is).
     """
     nominal = PlantParameters.of(model, 1)
     start = table.reference[0] if start is None else np.asarray(start, dtype=float)
-    loops = {"closed": True, "open": False} if open_loop else {"closed": True}
+    loops = (True, False) if open_loop else (True,)
     edges = np.linspace(0, runs, max(1, min(jobs, runs)) + 1).astype(int)
-    work = {
-        name: [
-            Job(table, nominal, spec, geometry, start, seed, int(a), int(b - a), feedback, keep)
-            for a, b in zip(edges[:-1], edges[1:], strict=True)
-        ]
-        for name, feedback in loops.items()
-    }
-    flat = [job for name in loops for job in work[name]]
-    results = list(executor.map(run_job, flat)) if executor else [run_job(j) for j in flat]
-    done = iter(results)
-    joined = {name: Runs.joined([next(done) for _ in work[name]]) for name in loops}
-    return MonteCarlo(
-        joined["closed"], joined.get("open"), table.reference[-1], success, seed, runs, spec
-    )
+    work = [
+        Job(table, nominal, spec, geometry, start, seed, int(a), int(b - a), loops, keep)
+        for a, b in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    done = list(executor.map(run_job, work)) if executor else [run_job(job) for job in work]
+    closed = Runs.joined([parts[0] for parts in done])
+    opened = Runs.joined([parts[1] for parts in done]) if open_loop else None
+    return MonteCarlo(closed, opened, table.reference[-1], success, seed, runs, spec)
 
 
 def _figures(runs: Runs, outcome: dict[str, np.ndarray], goal: np.ndarray) -> dict:

@@ -87,9 +87,9 @@ def test_a_job_pickles_and_runs_the_same(kelly_table):
     scenario, table = kelly_table
     geometry = Geometry(scenario.obstacles.shapes(), scenario.limits.rail)
     nominal = PlantParameters.of(scenario.model.to_model())
-    job = Job(table, nominal, SPEC, geometry, table.reference[0], 3, 4, 2, True)
+    job = Job(table, nominal, SPEC, geometry, table.reference[0], 3, 4, 2, (True,))
     copy = pickle.loads(pickle.dumps(job))
-    np.testing.assert_array_equal(run_job(copy).final, run_job(job).final)
+    np.testing.assert_array_equal(run_job(copy)[0].final, run_job(job)[0].final)
 
 
 def test_the_summary_reports_both_loops_and_the_plant(kelly_table):

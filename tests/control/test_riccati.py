@@ -55,18 +55,13 @@ def test_double_integrator_gain_tends_to_the_continuous_lqr():
     assert np.all((ratios > 1.8) & (ratios < 2.2))  # first order in h
 
 
-def test_dare_agrees_with_the_symplectic_eigenvector_method():
+def test_dare_agrees_with_the_symplectic_eigenvector_method(reference_dare):
     """An independent solution: the stable invariant subspace of the symplectic matrix."""
     rng = np.random.default_rng(3)
     A = rng.normal(size=(4, 4))
     B = rng.normal(size=(4, 1))
     Q, R = np.diag([3.0, 1.0, 0.5, 0.2]), np.array([[0.7]])
-    G = B @ np.linalg.solve(R, B.T)
-    inv_t = np.linalg.inv(A).T
-    Z = np.block([[A + G @ inv_t @ Q, -G @ inv_t], [-inv_t @ Q, inv_t]])
-    values, vectors = np.linalg.eig(Z)
-    stable = vectors[:, np.abs(values) < 1]
-    reference = np.real(stable[4:] @ np.linalg.inv(stable[:4]))
+    reference = reference_dare(A, B, Q, R)
     solution = solve_dare(A, B, Q, R)
     np.testing.assert_allclose(solution.P, reference, rtol=1e-8)
     assert solution.residual < 1e-9 * np.max(np.abs(solution.P))

@@ -29,24 +29,13 @@ def expm(M: np.ndarray) -> np.ndarray:
     return total
 
 
-def reference_lqr(A, B, Q, R):
-    """The DARE's gain from the stable eigenvectors of the symplectic matrix."""
-    G = B @ np.linalg.solve(R, B.T)
-    inv_t = np.linalg.inv(A).T
-    Z = np.block([[A + G @ inv_t @ Q, -G @ inv_t], [-inv_t @ Q, inv_t]])
-    values, vectors = np.linalg.eig(Z)
-    stable = vectors[:, np.abs(values) < 1]
-    P = np.real(stable[4:] @ np.linalg.inv(stable[:4]))
-    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-
-
 def rest_plan(state, duration=1.0) -> Trajectory:
     t = np.linspace(0.0, duration, 11)
     return Trajectory(t, np.tile(state, (t.size, 1)), np.zeros(t.size))
 
 
 @pytest.mark.parametrize("theta", [np.pi, 0.0])
-def test_gains_at_rest_equal_the_lqr_of_the_exact_linear_discretisation(theta):
+def test_gains_at_rest_equal_the_lqr_of_the_exact_linear_discretisation(theta, reference_dare):
     """A plan resting in an equilibrium: every row's gain is the stationary LQR of the
     linearisation, discretised by the matrix exponential and solved by eigenvectors."""
     model = CartPendulum(1.0, 0.2, 0.3, friction=FRICTION)
@@ -57,7 +46,9 @@ def test_gains_at_rest_equal_the_lqr_of_the_exact_linear_discretisation(theta):
     A_c, B_c = model.linearise(state)
     block = expm(np.block([[A_c, B_c], [np.zeros((1, 5))]]) * h)
     Q, R = np.diag(settings.state_weights) * h, np.array([[settings.force_weight * h]])
-    expected = reference_lqr(block[:4, :4], block[:4, 4:], Q, R).ravel()
+    A, B = block[:4, :4], block[:4, 4:]
+    P = reference_dare(A, B, Q, R)
+    expected = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A).ravel()
     np.testing.assert_allclose(table.gains, np.broadcast_to(expected, table.gains.shape), rtol=1e-7)
     assert table.rows == round((1.0 + settings.hold) * settings.rate) + 1
 
