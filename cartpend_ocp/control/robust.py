@@ -45,6 +45,8 @@ class Round:
     rail : the planned rail ``(min, max)`` [m].
     status : the plan's status (only ``solved`` plans are evaluated).
     message : the plan's one-line explanation.
+    warm_start : where the plan started from (``neighbour``, ``previous plan``, ...).
+    iterations : the plan's Ipopt iterations (0 for a plan read from a run directory).
     objective : the plan's objective.
     success_rate : the closed loop's (nan when not evaluated).
     clearance_quantile : the least clearance at the ``1 - target`` quantile of the runs [m].
@@ -56,6 +58,8 @@ class Round:
     rail: tuple[float, float]
     status: str
     message: str
+    warm_start: str
+    iterations: int
     objective: float
     success_rate: float
     clearance_quantile: float
@@ -214,6 +218,8 @@ def _round(
         rail=tuple(scenario.limits.rail),
         status=solution.status,
         message=solution.message,
+        warm_start=solution.warm_start,
+        iterations=solution.iterations,
         objective=solution.objective,
         success_rate=rate,
         clearance_quantile=clearance,

@@ -151,7 +151,7 @@ def with_plant_file(scenario: Scenario, path: Path) -> Scenario:
 
 @contextlib.contextmanager
 def executor(workers: int, scheduler: str | None) -> Iterator[tuple[Executor | None, int]]:
-    """Where the Monte Carlo's jobs run, and how many jobs per loop.
+    """Where the Monte Carlo's jobs run, and how many jobs to cut its runs into.
 
     On a Dask cluster (``scheduler``: one job per Dask worker thread), on a pool of
     ``workers`` processes (one job each), or, with one worker, here in one vector (None).

@@ -3,7 +3,9 @@
 :func:`plot_time_series` (states, force, clearance against time), :func:`plot_geometry` (the
 rod's sweep past the obstacles), :func:`plot_phase` (the portrait with the trajectories),
 :func:`plot_portrait` (the reduced dynamics alone) and :func:`animate` (a GIF or MP4 of the
-motion). Pictures of a run directory are drawn by :mod:`cartpend_ocp.runs.record`.
+motion). The tracking Monte Carlo's pictures are in :mod:`cartpend_ocp.viz.tracking` and its
+animation (a closed-loop run beside the plan) in :mod:`cartpend_ocp.viz.tracking_animation`.
+Pictures of a run directory are drawn by :mod:`cartpend_ocp.runs.record`.
 """
 
 from cartpend_ocp.viz.animation import Scene, animate
