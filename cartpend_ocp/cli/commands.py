@@ -45,7 +45,7 @@ class BadInputError(Exception):
 
 
 # --- solve and analytic --------------------------------------------------------------------------
-def solve(args: argparse.Namespace) -> int:
+def solve_command(args: argparse.Namespace) -> int:
     """``solve FILE [--out DIR] [--overwrite] [--feasibility] [--no-plots] [--json]``.
 
     An existing run directory is refused (exit 2, nothing touched) unless ``--overwrite``,
@@ -109,7 +109,7 @@ def _reason(err: OSError) -> str:
     return err.strerror or str(err)
 
 
-def analytic(args: argparse.Namespace) -> int:
+def analytic_command(args: argparse.Namespace) -> int:
     """``analytic FILE [--csv PATH] [--json]``."""
     from cartpend_ocp.seed.analytic import analytic_trajectory
 
@@ -143,7 +143,7 @@ def _analytic_body(scenario: Scenario, solution: Any) -> dict[str, Any]:
 
 
 # --- batch ---------------------------------------------------------------------------------------
-def batch(args: argparse.Namespace) -> int:
+def batch_command(args: argparse.Namespace) -> int:
     """``batch FILE|DIR ...``: many runs into ``--out``.
 
     Options: ``--workers N``, ``--scheduler ADDRESS``, ``--warm-start own|neighbour``,
@@ -225,7 +225,7 @@ def _batch_body(result: Any) -> dict[str, Any]:
 
 
 # --- pictures ------------------------------------------------------------------------------------
-def plot(args: argparse.Namespace) -> int:
+def plot_command(args: argparse.Namespace) -> int:
     """``plot RUN_DIR``: the run's pictures under ``RUN_DIR/plots/``."""
     from cartpend_ocp.runs.record import plot_run
 
@@ -235,7 +235,7 @@ def plot(args: argparse.Namespace) -> int:
     return SOLVED
 
 
-def animate(args: argparse.Namespace) -> int:
+def animate_command(args: argparse.Namespace) -> int:
     """``animate RUN_DIR [--speed X] [--fps N] [--format gif|mp4]``."""
     from cartpend_ocp.runs.record import animate_run
 
@@ -251,7 +251,7 @@ def animate(args: argparse.Namespace) -> int:
     return SOLVED
 
 
-def portrait(args: argparse.Namespace) -> int:
+def portrait_command(args: argparse.Namespace) -> int:
     """``portrait FILE [--force F] [--run RUN_DIR]... [--out PATH]``."""
     from cartpend_ocp.viz.portrait import plot_portrait
 

@@ -121,7 +121,7 @@ def _add_solve(commands: Subparsers) -> None:
             "solve runs/obstacle-course/config.yaml --json",
             "solve configs/hard/infeasible_wall.yaml --feasibility",
         ],
-        commands_.solve,
+        commands_.solve_command,
     )
     sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
     _add_out(sub)
@@ -145,7 +145,7 @@ def _add_analytic(commands: Subparsers) -> None:
         "analytic",
         "Compute the seed's analytic three-phase trajectory of a scenario (no solver).",
         ["analytic configs/obstacle_course.yaml", "analytic FILE --csv analytic.csv"],
-        commands_.analytic,
+        commands_.analytic_command,
     )
     sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
     sub.add_argument("--csv", type=Path, metavar="PATH", help="also write the trajectory CSV")
@@ -165,7 +165,7 @@ def _add_batch(commands: Subparsers) -> None:
             "batch configs/sweeps/ --scheduler tcp://10.0.0.5:8786",
             "batch configs/sweeps/pendulum_mass.yaml --warm-start neighbour",
         ],
-        commands_.batch,
+        commands_.batch_command,
     )
     sub.add_argument("paths", metavar="FILE|DIR", nargs="+", type=Path, help="scenarios")
     _add_out(sub)
@@ -199,7 +199,7 @@ def _add_plot(commands: Subparsers) -> None:
         "plot",
         "Draw a run directory's pictures into RUN_DIR/plots/.",
         ["plot runs/obstacle-course"],
-        commands_.plot,
+        commands_.plot_command,
     )
     sub.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory")
 
@@ -210,7 +210,7 @@ def _add_animate(commands: Subparsers) -> None:
         "animate",
         "Animate a run's trajectory into RUN_DIR/plots/animation.<format>.",
         ["animate runs/obstacle-course", "animate runs/obstacle-course --speed 0.5 --format mp4"],
-        commands_.animate,
+        commands_.animate_command,
     )
     sub.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory")
     sub.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
@@ -227,7 +227,7 @@ def _add_portrait(commands: Subparsers) -> None:
             "portrait configs/obstacle_course.yaml --force 2.0",
             "portrait FILE --run runs/obstacle-course --out portrait.png",
         ],
-        commands_.portrait,
+        commands_.portrait_command,
     )
     sub.add_argument("file", metavar="FILE", type=Path, help="scenario file (YAML)")
     sub.add_argument("--force", type=float, default=0.0, help="constant force F [N] (default 0)")

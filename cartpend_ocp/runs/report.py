@@ -33,7 +33,7 @@ VERIFICATION = ("passed", "max_defect", "min_clearance", "rail_margin", "boundar
 PICTURES = ("time_series.png", "geometry.png", "phase.png", "animation.gif")
 
 
-def violations(scenario: Scenario, figures: Mapping[str, Any]) -> dict[str, float]:
+def limit_excess(scenario: Scenario, figures: Mapping[str, Any]) -> dict[str, float]:
     """How far a trajectory's figures break the scenario's limits (0 where they hold).
 
     Parameters
@@ -108,7 +108,7 @@ def write_report(run_dirs: Iterable[str | Path], path: str | Path) -> Path:
 
 
 def _row(scenario: Scenario, which: str, figures: Mapping[str, Any], status: str):
-    found = {**violations(scenario, figures), **(figures.get("violations") or {})}
+    found = {**limit_excess(scenario, figures), **(figures.get("violations") or {})}
     duration = figures.get("final_time", figures.get("duration"))
     return (
         scenario.name,

@@ -263,7 +263,7 @@ def test_an_internal_error_has_an_exit_code_of_its_own(monkeypatch, capsys):
     def broken(args):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(commands, "analytic", broken)
+    monkeypatch.setattr(commands, "analytic_command", broken)
     monkeypatch.delenv("CARTPEND_OCP_DEBUG", raising=False)
     code = main(["analytic", str(CONFIGS / "obstacle_course.yaml")])
     err = capsys.readouterr().err

@@ -21,7 +21,7 @@ from pictures_support import ROOT, assert_real_image
 
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES as TOL
 from cartpend_ocp.cli.main import main
-from cartpend_ocp.runs.report import violations, write_report
+from cartpend_ocp.runs.report import limit_excess, write_report
 from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.loading import load_scenario
 
@@ -62,7 +62,7 @@ def test_optimum_is_verified_and_within_limits(runs, config):
     summary = summary_of(runs, config.stem)
     assert summary["status"] == "solved", summary.get("message")
     assert summary["verification"]["passed"], summary["verification"]["problems"]
-    excess = violations(load_scenario(runs[config.stem] / "config.yaml"), summary)
+    excess = limit_excess(load_scenario(runs[config.stem] / "config.yaml"), summary)
     for limit, amount in excess.items():
         assert amount <= LIMIT_TOLERANCE[limit], f"{limit} exceeded by {amount:.3g}"
 

@@ -51,11 +51,11 @@ def run_dir(tmp_path) -> Path:
 
 
 def test_violations_are_the_excess_over_each_limit():
-    found = report.violations(course(), SUMMARY["analytic"])
+    found = report.limit_excess(course(), SUMMARY["analytic"])
     assert found["rail"] == pytest.approx(2.5714)
     assert found["force"] == pytest.approx(1.0)
     assert found["clearance"] == pytest.approx(0.02 + 0.0119)
-    assert report.violations(course(), SUMMARY) == {"rail": 0.0, "force": 0.0, "clearance": 0.0}
+    assert report.limit_excess(course(), SUMMARY) == {"rail": 0.0, "force": 0.0, "clearance": 0.0}
 
 
 def test_describe_violations_in_readable_units():
