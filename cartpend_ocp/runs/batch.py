@@ -32,39 +32,17 @@ committed when the whole chain is back (an interrupted batch redoes the chains i
 
 from __future__ import annotations
 
-import atexit
 import csv
 import io
-import json
 import os
-import pickle
-import secrets
 import select
-import shutil
-import sys
-import tempfile
 import time
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.scenario.schema import Scenario
-from cartpend_ocp.runs.workers import IsolatedRun, Task, Worker, WorkerPool, run_isolated
-from cartpend_ocp.runs.rundir import (
-    SolveFn,
-    clean_stale,
-    commit,
-    discard,
-    failure_summary,
-    pack,
-    read_config,
-    read_summary,
-    stage_dir,
-    unpack,
-    write_failure,
-)
 from cartpend_ocp.runs.plan import (
     BATCH_WARM_STARTS,
     CHAIN_LENGTH,
@@ -76,7 +54,18 @@ from cartpend_ocp.runs.plan import (
     neighbour_chains,
     unwritable,
 )
+from cartpend_ocp.runs.rundir import (
+    SolveFn,
+    clean_stale,
+    commit,
+    discard,
+    read_config,
+    read_summary,
+    stage_dir,
+)
+from cartpend_ocp.runs.workers import IsolatedRun, Worker
 from cartpend_ocp.scenario.names import safe_name
+from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.sweep import BatchRun
 
 CSV_FIGURES = (
@@ -91,11 +80,6 @@ CSV_FIGURES = (
 )
 """Columns of ``summary.csv`` from each run's ``summary.json``, after the name and swept keys;
 then ``seconds`` (the run's wall time) and ``message``."""
-
-
-
-
-
 
 
 @dataclass
@@ -189,7 +173,17 @@ def run_batch(
     return BatchResult(report.outcomes, table, len(runs), interrupted)
 
 
-def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) -> bool:
+def _execute(
+    todo: list[BatchRun],
+    chains: Sequence[Sequence[BatchRun]],
+    out: Path,
+    client: Any,
+    workers: int,
+    tasks: Tasks,
+    timeout: float | None,
+    report: Callable[[Outcome], None],
+    reuse: bool,
+) -> bool:
     """Solve ``todo`` (here by ``chains``); True when interrupted (Ctrl-C or SIGTERM)."""
     try:
         if client is not None:
@@ -204,7 +198,9 @@ def _execute(todo, chains, out, client, workers, tasks, timeout, report, reuse) 
 
 
 # --- planning ------------------------------------------------------------------------------------
-def _check_warm_start(warm_start, chain_length, solve_fn, reuse) -> bool:
+def _check_warm_start(
+    warm_start: str, chain_length: int, solve_fn: SolveFn | None, reuse: bool
+) -> bool:
     """True when the runs are to be chained; ValueError for a combination that cannot be."""
     if warm_start not in BATCH_WARM_STARTS:
         raise ValueError(f"warm_start: one of {', '.join(BATCH_WARM_STARTS)}, got {warm_start!r}")
@@ -215,8 +211,6 @@ def _check_warm_start(warm_start, chain_length, solve_fn, reuse) -> bool:
     if solve_fn is not None or not reuse:
         raise ValueError("warm_start='neighbour' needs the default solver and reuse_workers")
     return chain_length > 1
-
-
 
 
 def _complete(run: BatchRun, out: Path, retry_failed: bool) -> Outcome | None:
@@ -231,7 +225,7 @@ def _complete(run: BatchRun, out: Path, retry_failed: bool) -> Outcome | None:
 
 
 class _Collector:
-    def __init__(self, on_outcome: Callable[[Outcome], None] | None):
+    def __init__(self, on_outcome: Callable[[Outcome], None] | None) -> None:
         self.outcomes: list[Outcome] = []
         self.on_outcome = on_outcome
 
@@ -244,16 +238,6 @@ class _Collector:
         self.outcomes.append(outcome)
         if self.on_outcome is not None:
             self.on_outcome(outcome)
-
-
-
-
-
-
-
-
-
-
 
 
 @dataclass
@@ -270,9 +254,11 @@ class _Slot:
         """Solving a run, or with runs of its chain still to start."""
         return self.job is not None or bool(self.chain and self.chain.runs)
 
-    def begin(self, tasks: Tasks, out: Path, timeout, reuse: bool) -> None:
-        """Start the next run of the chain on this slot's worker (a fresh one if it has none
-        or it is dead; one spent is replaced only between chains)."""
+    def begin(self, tasks: Tasks, out: Path, timeout: float | None, reuse: bool) -> None:
+        """Start the next run of the chain on this slot's worker.
+
+        A fresh worker if it has none or it is dead; one spent is replaced only between chains.
+        """
         fresh_chain, self.chain.started = not self.chain.started, True
         spent = self.worker is not None and self.worker.runs >= RECYCLE
         if self.worker is not None and (not self.worker.alive or (spent and fresh_chain)):
@@ -316,7 +302,7 @@ def _run_local(
     workers: int,
     tasks: Tasks,
     timeout: float | None,
-    report,
+    report: Callable[[Outcome], None],
     reuse: bool = True,
     chains: Sequence[Sequence[BatchRun]] | None = None,
 ) -> None:
@@ -368,14 +354,6 @@ def _settle(run: BatchRun, job: IsolatedRun, out: Path) -> Outcome:
         return unwritable(run, job.stage, out, err)
 
 
-
-
-
-
-
-
-
-
 def _connect(scheduler: str) -> Any:
     """A client of the Dask scheduler at ``scheduler`` (:func:`cartpend_ocp.runs.dask.connect`)."""
     import_distributed()
@@ -393,20 +371,6 @@ def import_distributed() -> Any:
             "--scheduler needs Dask distributed: pip install 'cartpend-ocp[distributed]'"
         ) from err
     return distributed
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 # --- the summary table ---------------------------------------------------------------------------

@@ -22,16 +22,15 @@ import distributed
 
 from cartpend_ocp.runs.plan import RECYCLE, Chain, Outcome, Plan, SchedulerError, Tasks, unwritable
 from cartpend_ocp.runs.rundir import commit, pack, read_summary, stage_dir, unpack, write_failure
-from cartpend_ocp.runs.workers import WorkerPool, run_isolated
+from cartpend_ocp.runs.workers import Worker, WorkerPool, run_isolated
 from cartpend_ocp.scenario.sweep import BatchRun
-
 
 CONNECT_TIMEOUT = "10s"
 """How long to try reaching a Dask scheduler."""
 
 
-
 # --- on a Dask cluster ---------------------------------------------------------------------------
+
 
 def connect(address: str, timeout: str | None = None) -> Any:
     """A Dask client of the scheduler at ``address``; raises :class:`SchedulerError`."""
@@ -40,7 +39,6 @@ def connect(address: str, timeout: str | None = None) -> Any:
         return distributed.Client(address, timeout=wait, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         raise SchedulerError(f"--scheduler {address}: cannot connect ({err})") from None
-
 
 
 def run_on_dask(
@@ -53,8 +51,11 @@ def run_on_dask(
     reuse: bool,
     chains: Sequence[Sequence[BatchRun]] | None = None,
 ) -> None:
-    """Produce ``todo`` on the cluster of ``client``, committing each chain's runs under
-    ``out`` as it comes back; an interrupt cancels what is in flight."""
+    """Produce ``todo`` on the cluster of ``client``.
+
+    Committing each chain's runs under ``out`` as it comes back; an interrupt cancels what is in
+    flight.
+    """
     client.register_plugin(WorkerProcesses())
     stop = f"cartpend-ocp-stop-{secrets.token_hex(4)}"
     plan = Plan(todo, chains)  # group by group, each chain (a lone run: a chain of one) a task
@@ -73,22 +74,25 @@ def run_on_dask(
         raise
 
 
-def _submit(client: Any, chain: Chain, tasks: Tasks, timeout, stop: str, reuse: bool) -> Any:
+def _submit(
+    client: Any, chain: Chain, tasks: Tasks, timeout: float | None, stop: str, reuse: bool
+) -> Any:
     items = [(run.scenario.to_dict(), pickle.dumps(tasks(run, chain))) for run in chain.runs]
     key = f"cartpend-ocp-{chain.runs[0].name}-{secrets.token_hex(4)}"
     args = (items, list(sys.path), timeout, stop, reuse)
     return client.submit(remote_chain, *args, key=key, pure=False, retries=0)
 
 
-
 class WorkerProcesses(distributed.WorkerPlugin):
-    """On each Dask worker: the pool of worker processes its runs are produced in, reused
-    run after run; closed when the Dask worker closes."""
+    """On each Dask worker: the pool of worker processes its runs are produced in.
+
+    Reused run after run; closed when the Dask worker closes.
+    """
 
     name = "cartpend-ocp-worker-processes"
     idempotent = True  # a second batch on the same cluster keeps the pool
 
-    def __init__(self, recycle: int = RECYCLE):
+    def __init__(self, recycle: int = RECYCLE) -> None:
         self.recycle = recycle
         self.pool: WorkerPool | None = None
 
@@ -107,7 +111,6 @@ def _worker_pool() -> WorkerPool:
     return distributed.get_worker().plugins[WorkerProcesses.name].pool
 
 
-
 def remote_chain(
     items: list[tuple[dict[str, Any], bytes]],
     sys_path: list[str],
@@ -115,8 +118,9 @@ def remote_chain(
     stop: str | None = None,
     reuse: bool = True,
 ) -> list[dict[str, bytes]]:
-    """On a Dask worker: produce runs ``(scenario, pickled task)`` in order in a worker process;
-    returns their files (:func:`pack`), in the same order.
+    """On a Dask worker: produce runs ``(scenario, pickled task)`` in order in a worker process.
+
+    Returns their files (:func:`pack`), in the same order.
 
     With ``reuse`` the worker process comes from the Dask worker's pool
     (:class:`WorkerProcesses`) and is kept for the whole chain (its runs after the first start
@@ -140,8 +144,14 @@ def remote_chain(
     return packed
 
 
-
-def _remote_run(scenario, task, sys_path, timeout, stop, worker) -> dict[str, bytes]:
+def _remote_run(
+    scenario: dict[str, Any],
+    task: bytes,
+    sys_path: list[str],
+    timeout: float | None,
+    stop: Callable[[], bool] | None,
+    worker: Worker | None,
+) -> dict[str, bytes]:
     stage = Path(tempfile.mkdtemp(prefix="cartpend-ocp-run-"))
     try:
         run_isolated(
@@ -152,13 +162,11 @@ def _remote_run(scenario, task, sys_path, timeout, stop, worker) -> dict[str, by
         shutil.rmtree(stage, ignore_errors=True)
 
 
-
 def _stop_flag(name: str | None) -> Callable[[], bool] | None:
     if name is None:
         return None
     event = distributed.Event(name)
     return event.is_set
-
 
 
 def _receive(runs: list[BatchRun], future: Any, out: Path) -> list[Outcome]:
@@ -178,7 +186,6 @@ def _receive(runs: list[BatchRun], future: Any, out: Path) -> list[Outcome]:
         except OSError as err:  # a full disk, say: that run fails, the others are kept
             outcomes.append(unwritable(run, stage, out, err))
     return outcomes
-
 
 
 def _failed_remotely(run: BatchRun, out: Path, message: str) -> Outcome:

@@ -1,5 +1,7 @@
-"""How a batch's runs are planned: grouped by structure, cut into neighbour chains, each run
-a task for a worker process, and each finished run an :class:`Outcome`.
+"""How a batch's runs are planned.
+
+Grouped by structure, cut into neighbour chains, each run a task for a worker process, and each
+finished run an :class:`Outcome`.
 
 Shared by the local pool (:mod:`cartpend_ocp.runs.batch`) and the Dask cluster
 (:mod:`cartpend_ocp.runs.dask`).
@@ -20,16 +22,13 @@ from cartpend_ocp.runs.workers import Task
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.sweep import BatchRun
 
-
 BATCH_WARM_STARTS = ("own", "neighbour")
 """``run_batch(warm_start=...)``: each run from its scenario's own warm start, or chained."""
-
 
 
 CHAIN_LENGTH = 10
 """Runs per neighbour chain (the first of each starts cold): long enough that cold starts are
 few, short enough that a sweep of a few dozen runs still keeps every worker busy."""
-
 
 
 @dataclass(frozen=True)
@@ -47,11 +46,12 @@ class Outcome:
         return str(self.summary.get("status", "failed"))
 
 
-
 def neighbour_chains(runs: Sequence[BatchRun], length: int) -> list[list[BatchRun]]:
-    """The runs cut into chains: each :func:`structure_key` group, in the order of ``runs``,
-    into consecutive pieces of ``length`` runs (the last may be shorter); groups in order of
-    their first run. Fixed by ``runs`` alone."""
+    """The runs cut into chains: each :func:`structure_key` group.
+
+    In the order of ``runs``, into consecutive pieces of ``length`` runs (the last may be shorter);
+    groups in order of their first run. Fixed by ``runs`` alone.
+    """
     groups: dict[tuple, list[BatchRun]] = {}
     for run in runs:
         groups.setdefault(structure_key(run.scenario), []).append(run)
@@ -62,14 +62,16 @@ def neighbour_chains(runs: Sequence[BatchRun], length: int) -> list[list[BatchRu
     ]
 
 
-
 @dataclass(frozen=True)
 class Tasks:
+    """Makes the :class:`Task` of each run: its solver, pictures and chain."""
+
     solve_fn: SolveFn | None
     plots: bool
     chained: bool = False
 
     def __call__(self, run: BatchRun, chain: Chain | None = None) -> Task:
+        """The task of ``run``, a member of ``chain`` when the runs are chained."""
         extra: dict[str, Any] = {
             "sweep": run.swept,
             "source": str(run.source) if run.source else None,
@@ -81,12 +83,10 @@ class Tasks:
         return Task.of(run.scenario, plots=self.plots, extra=extra, chain=chain.name)
 
 
-
 # --- here, worker processes reused per structure -------------------------------------------------
 RECYCLE = 200
 """Runs one worker process produces before it is replaced by a fresh one (bounds whatever a
 long-lived process might accumulate)."""
-
 
 
 def structure_key(scenario: Scenario) -> tuple:
@@ -96,11 +96,8 @@ def structure_key(scenario: Scenario) -> tuple:
     obstacle kinds, box form, friction or none), JIT and the solver settings; everything else
     a run changes is a parameter or a bound of the same NLP.
     """
-    from cartpend_ocp.nlp.transcription import Structure
-
     solver = json.dumps(scenario.to_dict()["solver"], sort_keys=True, default=str)
     return (Structure.of(scenario), scenario.ocp.jit, solver)
-
 
 
 @dataclass
@@ -108,7 +105,8 @@ class Chain:
     """Runs one worker solves in order: a neighbour chain, or a single run.
 
     ``name`` is the chain's first run in the sweep (its id); ``members`` the names of every
-    run of the chain, complete ones too (positions); ``runs`` those still to start."""
+    run of the chain, complete ones too (positions); ``runs`` those still to start.
+    """
 
     name: str
     members: list[str]
@@ -116,15 +114,17 @@ class Chain:
     started: bool = False
 
 
-
 class Plan:
     """The chains not yet started, grouped by :func:`structure_key`, each group in order.
 
     ``runs`` are the runs to solve; ``chains`` (default: each run alone) cut them into
     chains, as :func:`neighbour_chains` (a chain's runs may be only part of it: the others
-    complete), in sweep order."""
+    complete), in sweep order.
+    """
 
-    def __init__(self, runs: Sequence[BatchRun], chains: Sequence[Sequence[BatchRun]] | None = None):
+    def __init__(
+        self, runs: Sequence[BatchRun], chains: Sequence[Sequence[BatchRun]] | None = None
+    ) -> None:
         todo = {run.name for run in runs}
         self.groups: dict[tuple, deque[Chain]] = {}
         for chain in chains if chains is not None else [[run] for run in runs]:
@@ -138,8 +138,11 @@ class Plan:
         return bool(self.groups)
 
     def take(self, key: tuple | None, attended: Counter) -> tuple[tuple, Chain]:
-        """The next chain for a worker last on group ``key``: that group's while it lasts,
-        else one of the group with the fewest workers on it (the larger on a tie)."""
+        """The next chain for a worker last on group ``key``.
+
+        That group's while it lasts, else one of the group with the fewest workers on it (the larger
+        on a tie).
+        """
         if key not in self.groups:
             key = min(self.groups, key=lambda k: (attended[k], -len(self.groups[k])))
         group = self.groups[key]
@@ -147,7 +150,6 @@ class Plan:
         if not group:
             del self.groups[key]
         return key, chain
-
 
 
 def unwritable(run: BatchRun, stage: Path, out: Path, err: OSError) -> Outcome:

@@ -38,7 +38,6 @@ class RunRecord:
         return tuple(t for t in (self.optimal, self.analytic) if t is not None)
 
 
-
 def load_run(run_dir: str | Path) -> RunRecord:
     """Read a run directory: config, trajectories (labelled), summary, analytic phases."""
     run_dir = Path(run_dir)
@@ -50,7 +49,6 @@ def load_run(run_dir: str | Path) -> RunRecord:
     if analytic is not None:
         analytic = _with_phases(analytic, scenario, summary)
     return RunRecord(run_dir, scenario, optimal, analytic, summary)
-
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
@@ -76,13 +74,11 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     return written
 
 
-
 def _read_trajectory(path: Path, label: str, scenario: Scenario) -> Trajectory | None:
     if not path.exists():
         return None
     trajectory = Trajectory.read_csv(path, label=label)
     return with_simulated_sampler(scenario.model.to_model(), trajectory)
-
 
 
 def _with_phases(analytic: Trajectory, scenario: Scenario, summary: dict) -> Trajectory:
@@ -93,7 +89,6 @@ def _with_phases(analytic: Trajectory, scenario: Scenario, summary: dict) -> Tra
     else:
         phases = _recompute_phases(scenario)
     return replace(analytic, phases=phases)
-
 
 
 def _recompute_phases(scenario: Scenario) -> tuple[Phase, ...]:

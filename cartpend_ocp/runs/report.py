@@ -14,8 +14,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.schema import Scenario
 
 COLUMNS = (
     "scenario",
@@ -107,7 +107,9 @@ def write_report(run_dirs: Iterable[str | Path], path: str | Path) -> Path:
     return path
 
 
-def _row(scenario: Scenario, which: str, figures: Mapping[str, Any], status: str):
+def _row(
+    scenario: Scenario, which: str, figures: Mapping[str, Any], status: str
+) -> tuple[str, ...]:
     found = {**limit_excess(scenario, figures), **(figures.get("violations") or {})}
     duration = figures.get("final_time", figures.get("duration"))
     return (

@@ -31,8 +31,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.solve.summary import json_ready
 from cartpend_ocp.scenario.schema import Scenario
+from cartpend_ocp.solve.summary import json_ready
 
 SolveFn = Callable[[Scenario], Any]
 """A scenario solver returning an :class:`cartpend_ocp.solve.single.Solution`."""
@@ -44,8 +44,6 @@ DONE_MARK = ".done"
 """Written last by :func:`produce_run`; its absence means the producer died."""
 
 _TEMP = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)-[0-9a-f]+$")
-
-
 
 
 def stage_dir(out: Path, name: str) -> Path:
@@ -234,7 +232,7 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     path.write_text(json.dumps(json_ready(data), indent=2, allow_nan=False) + "\n")
 
 
-def _attempt(log: list[str], what: str, fn: Callable[[Scenario], Any], scenario: Scenario):
+def _attempt(log: list[str], what: str, fn: Callable[[Scenario], Any], scenario: Scenario) -> Any:
     """``fn(scenario)``, or None with the traceback appended to ``log``."""
     try:
         return fn(scenario)

@@ -43,8 +43,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from cartpend_ocp.scenario.schema import Scenario
-from cartpend_ocp.scenario.loading import parse_scenario
 from cartpend_ocp.runs.rundir import (
     DONE_MARK,
     LOG,
@@ -53,6 +51,8 @@ from cartpend_ocp.runs.rundir import (
     read_summary,
     write_failure,
 )
+from cartpend_ocp.scenario.loading import parse_scenario
+from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.chains import ChainMemory, solve_in_chain
 
 OUTPUT_FILE = ".worker-output.txt"
@@ -273,7 +273,7 @@ class WorkerPool:
     lives and has produced fewer than ``recycle`` runs.
     """
 
-    def __init__(self, recycle: int):
+    def __init__(self, recycle: int) -> None:
         self.recycle = recycle
         self._idle: list[Worker] = []
         self._lock = threading.Lock()

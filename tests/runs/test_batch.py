@@ -28,8 +28,7 @@ from run_support import (
 )
 
 from cartpend_ocp.runs.batch import run_batch
-from cartpend_ocp.runs.plan import Plan
-from cartpend_ocp.runs.plan import neighbour_chains, structure_key
+from cartpend_ocp.runs.plan import Plan, neighbour_chains, structure_key
 from cartpend_ocp.runs.rundir import read_summary
 from cartpend_ocp.scenario.loading import parse_scenario
 from cartpend_ocp.scenario.sweep import collect_runs, load_runs

@@ -22,8 +22,8 @@ from pictures_support import ROOT, assert_real_image
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES as TOL
 from cartpend_ocp.cli.main import main
 from cartpend_ocp.runs.report import limit_excess, write_report
-from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.loading import load_scenario
+from cartpend_ocp.scenario.names import safe_name
 
 SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
 LIMIT_TOLERANCE = {"rail": TOL.rail, "clearance": TOL.clearance, "force": TOL.force}
