@@ -15,10 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cartpend_ocp.physics.files import MEBIBYTE, read_limited
 from cartpend_ocp.physics.model import FORCE_NAME, STATE_NAMES
 from cartpend_ocp.physics.obstacles import rod_distance
 
 CSV_HEADER = ",".join(("t", *STATE_NAMES, FORCE_NAME))
+MAX_CSV_BYTES = 8 * MEBIBYTE
+"""Largest trajectory CSV read (a warm start): some 70,000 rows at 17 digits, where a run
+writes at most 5001; a larger file would take many seconds and much memory to parse."""
 
 REFINE = 1000
 """Samples per grid step around the least one in :meth:`Trajectory.least_over`."""
@@ -190,9 +194,12 @@ class Trajectory:
 
     @classmethod
     def read_csv(cls, path: str | Path, label: str = "") -> Trajectory:
-        """Read a trajectory CSV; raises ``ValueError`` naming the file and the problem."""
+        """Read a trajectory CSV; raises ``ValueError`` naming the file and the problem.
+
+        A file larger than :data:`MAX_CSV_BYTES` is refused before it is parsed.
+        """
         try:
-            text = Path(path).read_text()
+            text = read_limited(path, MAX_CSV_BYTES, "trajectory CSV")
         except (OSError, UnicodeDecodeError) as err:
             reason = getattr(err, "strerror", None) or "not a text file"
             raise ValueError(f"{path}: cannot be read ({reason})") from None

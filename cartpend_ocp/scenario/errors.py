@@ -7,11 +7,20 @@ mean rod_length?)``); :class:`ScenarioError` carries them all at once.
 from __future__ import annotations
 
 import difflib
+import re
 from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
+
+from cartpend_ocp.physics.files import MEBIBYTE, read_limited
+
+MAX_SCENARIO_BYTES = MEBIBYTE
+"""Largest scenario file read: a scenario is a few kilobytes, a sweep rarely 100 KB; parsing
+50 MB of YAML took a minute and a gigabyte."""
+MAX_DEPTH = 50
+"""Deepest nesting of lists and mappings in a scenario file (a scenario needs 6)."""
 
 
 class ScenarioError(ValueError):
@@ -30,13 +39,16 @@ def in_file(path: Path, line: str) -> str:
 def read_yaml_mapping(path: Path) -> dict[str, Any]:
     """The YAML mapping in ``path``; duplicate keys are refused.
 
+    A file larger than :data:`MAX_SCENARIO_BYTES` is refused before it is parsed, one nested
+    deeper than :data:`MAX_DEPTH` while it is parsed.
+
     Raises
     ------
     ScenarioError
-        One line: the file is missing, unreadable, not YAML, or not a mapping.
+        One line: the file is missing, unreadable, too large, not YAML, or not a mapping.
     """
     try:
-        text = path.read_text()
+        text = read_limited(path, MAX_SCENARIO_BYTES, "scenario file")
     except FileNotFoundError:
         raise ScenarioError([f"{path}: no such file"]) from None
     except IsADirectoryError:
@@ -44,6 +56,8 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
     except (OSError, UnicodeDecodeError) as err:
         reason = getattr(err, "strerror", None) or "not a text file"
         raise ScenarioError([f"{path}: cannot be read ({reason})"]) from None
+    except ValueError as err:  # too large
+        raise ScenarioError([str(err)]) from None
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
@@ -56,7 +70,22 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """A safe loader that refuses a key given twice in one mapping."""
+    """A safe loader that refuses a key given twice in one mapping, or nesting too deep.
+
+    Deeper than :data:`MAX_DEPTH` would, further on, exhaust Python's stack.
+    """
+
+    depth = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
+        self.depth += 1
+        try:
+            if self.depth > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise _TooDeep(None, None, f"nested more than {MAX_DEPTH} deep", mark)
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen = set()
@@ -70,11 +99,15 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+class _TooDeep(yaml.composer.ComposerError):
+    """Lists and mappings nested deeper than :data:`MAX_DEPTH`."""
+
+
 def _yaml_reason(err: yaml.YAMLError) -> str:
     mark = getattr(err, "problem_mark", None)
     where = f"line {mark.line + 1}: " if mark is not None else ""
     reason = getattr(err, "problem", None) or "not valid YAML"
-    return f"{where}{reason} (not valid YAML)"
+    return f"{where}{reason}" + ("" if isinstance(err, _TooDeep) else " (not valid YAML)")
 
 
 def explain(err: ValidationError, root: type[BaseModel]) -> list[str]:
@@ -91,13 +124,17 @@ def explain(err: ValidationError, root: type[BaseModel]) -> list[str]:
 
 
 def key_path(loc: list[Any] | tuple[Any, ...]) -> str:
-    """``('obstacles', 'items', 0, 'box')`` -> ``obstacles.items[0].box``."""
+    """``('obstacles', 'items', 0, 'box')`` -> ``obstacles.items[0].box``.
+
+    A key with characters that are not printable (terminal escapes) is shown quoted, escaped.
+    """
     text = ""
     for part in loc:
         if isinstance(part, int):
             text += f"[{part}]"
         else:
-            text += f".{part}" if text else str(part)
+            shown = str(part) if str(part).isprintable() else repr(str(part))
+            text += f".{shown}" if text else shown
     return text
 
 
@@ -131,7 +168,7 @@ def _reason(problem: dict[str, Any], loc: list[Any], root: type[BaseModel]) -> s
     if kind == "missing":
         return "required key is missing"
     if kind in _TYPE_NAMES:
-        return f"expected {_TYPE_NAMES[kind]}, got {show(value)}"
+        return f"expected {_TYPE_NAMES[kind]}, got {show(value)}" + number_hint(value)
     if kind in _BOUNDS:
         bound = next(iter(ctx.values()))
         return f"must be {_BOUNDS[kind]} {bound:g}, got {show(value)}"
@@ -143,6 +180,22 @@ def _reason(problem: dict[str, Any], loc: list[Any], root: type[BaseModel]) -> s
         return "must not be empty"
     message = problem["msg"]
     return message.removeprefix("Value error, ").removeprefix("Assertion failed, ")
+
+
+_TEXT_NUMBER = re.compile(r"([-+]?)(\d*)(?:\.(\d*))?[eE]([-+]?)(\d+)")
+
+
+def number_hint(value: Any) -> str:
+    """`` (YAML reads 1e-6 as text: write 1.0e-6)`` for a number YAML 1.1 took for text.
+
+    YAML 1.1 (PyYAML) reads a number in exponent form only with a dot and a signed exponent.
+    """
+    match = _TEXT_NUMBER.fullmatch(value.strip()) if isinstance(value, str) else None
+    if match is None or not (match[2] or match[3]):
+        return ""
+    sign, whole, fraction, exponent_sign, exponent = match.groups()
+    written = f"{sign}{whole or '0'}.{fraction or '0'}e{exponent_sign or '+'}{exponent}"
+    return f" (YAML reads {value.strip()} as text: write {written})"
 
 
 def show(value: Any) -> str:

@@ -16,15 +16,18 @@ from pydantic import (
     Field,
     PlainSerializer,
     PlainValidator,
+    SerializerFunctionWrapHandler,
     StrictBool,
     ValidationInfo,
     field_validator,
+    model_serializer,
     model_validator,
 )
 
 from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
 from cartpend_ocp.physics.obstacles import Box, Circle, Obstacle, rod_distance
 from cartpend_ocp.scenario.errors import show
+from cartpend_ocp.scenario.names import reserved
 from cartpend_ocp.scenario.options import option_problems
 from cartpend_ocp.scenario.types import (
     FiniteFloat,
@@ -42,6 +45,9 @@ YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 own."""
 GUESS_NAMES = ("analytic", "pumping", "linear")
 """The named warm starts; any other ``ocp.warm_start`` is the path of a ``trajectory.csv``."""
+MIN_INTERVALS = 4
+"""Fewest mesh intervals: with 3 and a fixed final time (2 and a free one) the boundary
+conditions and the collocation equations outnumber the NLP's variables."""
 MAX_COLLOCATION_POINTS = 10_000
 """Cap on ``ocp.intervals * ocp.degree``: the NLP's size and solve time grow with it (2000 x 3
 without obstacles already takes several seconds; the shipped scenarios use at most 400)."""
@@ -187,6 +193,18 @@ class ObstacleItem(Strict):
     circle: CircleShape | None = None
     name: str | None = None
 
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, name: str | None) -> str | None:
+        if name is not None and not name.isprintable():
+            raise ValueError(f"must be printable text (no control characters), got {show(name)}")
+        return name
+
+    @model_serializer(mode="wrap")
+    def _given_keys(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """Only the keys given: no ``box: null`` for a circle, no ``name: null``."""
+        return {key: value for key, value in handler(self).items() if value is not None}
+
     @model_validator(mode="after")
     def _one_shape(self) -> ObstacleItem:
         if self.box is not None and self.circle is not None:
@@ -229,13 +247,17 @@ class ObjectiveConfig(Strict):
 
 
 def _coarse_meshes(value: Any) -> str | tuple[int, ...]:
-    """``auto``, or a YAML list of increasing interval counts (>= 2) as a tuple."""
-    expected = "expected 'auto' or a list of increasing interval counts (whole numbers >= 2)"
+    """``auto``, or a YAML list of increasing interval counts (>= 4) as a tuple."""
+    expected = (
+        "expected 'auto' or a list of increasing interval counts "
+        f"(whole numbers >= {MIN_INTERVALS})"
+    )
     if value == "auto":
         return value
     if not isinstance(value, list | tuple):
         raise ValueError(f"{expected}, got {show(value)}")
-    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 2 for n in value):
+    valid = (isinstance(n, int) and not isinstance(n, bool) and n >= MIN_INTERVALS for n in value)
+    if not all(valid):
         raise ValueError(f"{expected}, got {show(list(value))}")
     if any(b <= a for a, b in zip(value[:-1], value[1:], strict=True)):
         raise ValueError(f"{list(value)} must increase, coarsest first")
@@ -245,7 +267,8 @@ def _coarse_meshes(value: Any) -> str | tuple[int, ...]:
 class OcpConfig(Strict):
     """Transcription settings."""
 
-    intervals: Annotated[int, Field(ge=2, le=5000, strict=True)] = 100
+    intervals: Annotated[int, Field(ge=MIN_INTERVALS, le=5000, strict=True)] = 100
+    """mesh intervals N (at least 4: with fewer the start and goal leave Ipopt no freedom)"""
     degree: Annotated[int, Field(ge=1, le=9, strict=True)] = 3
     collocation: Literal["radau", "legendre"] = "radau"
     objective: ObjectiveConfig = ObjectiveConfig()
@@ -328,6 +351,12 @@ class Scenario(Strict):
     def _directory_name(cls, name: str) -> str:
         if not name.strip() or name in (".", "..") or any(c in name for c in "/\\\0"):
             raise ValueError(f"must be usable as a directory name, got {show(name)}")
+        if not name.isprintable():
+            raise ValueError(f"must be printable text (no control characters), got {show(name)}")
+        if reserved(name):
+            raise ValueError(
+                f"{show(name)} is reserved: a batch writes its summary table (summary.csv) there"
+            )
         return name
 
     @model_validator(mode="after")

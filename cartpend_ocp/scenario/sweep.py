@@ -86,8 +86,11 @@ def expand(data: dict[str, Any], sweep: Any, source: Path | None = None) -> list
     runs, problems = [], []
     for point in points:
         name = run_name(base_name, {labels[k]: v for k, v in point.items()})
+        applied = _apply(data, point, name)
+        if source is not None:  # a swept warm-start path is relative to the file too
+            applied = prepare_file_data(applied, source)
         try:
-            runs.append(BatchRun(name, parse_scenario(_apply(data, point, name)), point, source))
+            runs.append(BatchRun(name, parse_scenario(applied), point, source))
         except ScenarioError as err:
             problems.append((name, point, err.problems))
     if problems:
@@ -198,7 +201,11 @@ def _scenario_files(paths: Iterable[str | Path], problems: list[str]) -> list[Pa
     files = []
     for path in map(Path, paths):
         if path.is_dir():
-            found = sorted(p for p in path.iterdir() if p.suffix in SCENARIO_SUFFIXES)
+            try:
+                found = sorted(p for p in path.iterdir() if p.suffix in SCENARIO_SUFFIXES)
+            except OSError as err:
+                problems.append(f"{path}: cannot be read ({err.strerror or err})")
+                continue
             if not found:
                 problems.append(f"{path}: no scenario files (*.yaml, *.yml) in this folder")
             files.extend(found)
