@@ -20,30 +20,67 @@ The rooms below it (``cartpend_ocp.physics``, ``.scenario``, ``.seed``, ``.nlp``
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from cartpend_ocp.check.verification import Tolerances, Verification, verify
-from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
-from cartpend_ocp.physics.obstacles import Box, Circle
-from cartpend_ocp.physics.simulation import simulate
-from cartpend_ocp.physics.trajectory import Trajectory
-from cartpend_ocp.scenario.errors import ScenarioError
-from cartpend_ocp.scenario.loading import load_scenario, parse_scenario
-from cartpend_ocp.scenario.schema import Scenario
-from cartpend_ocp.seed.analytic import AnalyticSolution, analytic_trajectory
-from cartpend_ocp.solve.api import check_feasibility, solve_scenario
-from cartpend_ocp.solve.result import Attempt, Iterate, Solution
-
-_LAZY = {
+_API = {
+    "Tolerances": "cartpend_ocp.check.verification",
+    "Verification": "cartpend_ocp.check.verification",
+    "verify": "cartpend_ocp.check.verification",
+    "STATE_NAMES": "cartpend_ocp.physics.model",
+    "CartPendulum": "cartpend_ocp.physics.model",
+    "Friction": "cartpend_ocp.physics.model",
+    "Box": "cartpend_ocp.physics.obstacles",
+    "Circle": "cartpend_ocp.physics.obstacles",
+    "simulate": "cartpend_ocp.physics.simulation",
+    "Trajectory": "cartpend_ocp.physics.trajectory",
+    "ScenarioError": "cartpend_ocp.scenario.errors",
+    "load_scenario": "cartpend_ocp.scenario.loading",
+    "parse_scenario": "cartpend_ocp.scenario.loading",
+    "Scenario": "cartpend_ocp.scenario.schema",
+    "AnalyticSolution": "cartpend_ocp.seed.analytic",
+    "analytic_trajectory": "cartpend_ocp.seed.analytic",
+    "check_feasibility": "cartpend_ocp.solve.api",
+    "solve_scenario": "cartpend_ocp.solve.api",
+    "Attempt": "cartpend_ocp.solve.result",
+    "Iterate": "cartpend_ocp.solve.result",
+    "Solution": "cartpend_ocp.solve.result",
     "run_batch": "cartpend_ocp.runs.batch",
     "load_run": "cartpend_ocp.runs.record",
     "plot_run": "cartpend_ocp.runs.record",
     "animate_run": "cartpend_ocp.runs.record",
 }
-"""Names whose rooms import matplotlib or the worker machinery: loaded on first use."""
+"""Each public name and the module it lives in, imported on first use: importing the package
+(as the command line does first) loads neither CasADi nor numpy, so a Ctrl-C at start-up is
+caught by the command line rather than shown as a traceback."""
+
+if TYPE_CHECKING:  # for type checkers and editors: the same names, imported
+    from cartpend_ocp.check.verification import Tolerances, Verification, verify
+    from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
+    from cartpend_ocp.physics.obstacles import Box, Circle
+    from cartpend_ocp.physics.simulation import simulate
+    from cartpend_ocp.physics.trajectory import Trajectory
+    from cartpend_ocp.runs.batch import run_batch
+    from cartpend_ocp.runs.record import animate_run, load_run, plot_run
+    from cartpend_ocp.scenario.errors import ScenarioError
+    from cartpend_ocp.scenario.loading import load_scenario, parse_scenario
+    from cartpend_ocp.scenario.schema import Scenario
+    from cartpend_ocp.seed.analytic import AnalyticSolution, analytic_trajectory
+    from cartpend_ocp.solve.api import check_feasibility, solve_scenario
+    from cartpend_ocp.solve.result import Attempt, Iterate, Solution
 
 __all__ = [
     "STATE_NAMES",
+    "analytic_trajectory",
+    "animate_run",
+    "check_feasibility",
+    "load_run",
+    "load_scenario",
+    "parse_scenario",
+    "plot_run",
+    "run_batch",
+    "simulate",
+    "solve_scenario",
+    "verify",
     "AnalyticSolution",
     "Attempt",
     "Box",
@@ -57,19 +94,16 @@ __all__ = [
     "Tolerances",
     "Trajectory",
     "Verification",
-    "analytic_trajectory",
-    "check_feasibility",
-    "load_scenario",
-    "parse_scenario",
-    "simulate",
-    "solve_scenario",
-    "verify",
-    *_LAZY,
 ]
 
 
 def __getattr__(name: str) -> Any:
-    """The lazily loaded names of :data:`_LAZY`."""
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
+    """The public names of :data:`_API`, imported on first use."""
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
     raise AttributeError(f"module 'cartpend_ocp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The public names, as ``dir(cartpend_ocp)`` lists them."""
+    return sorted({*globals(), *_API})

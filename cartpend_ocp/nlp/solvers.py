@@ -36,6 +36,7 @@ from typing import Any
 import casadi as ca
 
 from cartpend_ocp.nlp.derivatives import derivative_functions
+from cartpend_ocp.nlp.interrupts import Interrupt
 from cartpend_ocp.nlp.jit import compiled_functions, compiler
 from cartpend_ocp.nlp.transcription import CollocationProblem, Structure
 
@@ -86,14 +87,24 @@ class BuiltSolver:
     deadline: Deadline
     compiled: str = ""
 
-    def __call__(self, until: float | None = None, **arguments: Any) -> dict[str, Any]:
-        """Solve with ``nlpsol`` arguments, stopping at ``time.perf_counter()`` ``until``."""
+    def __call__(
+        self, until: float | None = None, interrupt: Interrupt | None = None, **arguments: Any
+    ) -> dict[str, Any]:
+        """Solve with ``nlpsol`` arguments, stopping at ``time.perf_counter()`` ``until``.
+
+        Ipopt is also stopped once ``interrupt`` is requested, and then ``KeyboardInterrupt``
+        raised: CasADi catches the one a Ctrl-C raises inside Ipopt (:mod:`.interrupts`).
+        """
         self.deadline.until = float("inf") if until is None else until
-        return self.solver(**arguments)
+        self.deadline.interrupt = interrupt or Interrupt()
+        try:
+            return self.solver(**arguments)
+        finally:
+            self.deadline.interrupt.check()
 
 
 class Deadline(ca.Callback):
-    """An Ipopt iteration callback that asks Ipopt to stop once :attr:`until` has passed.
+    """An Ipopt iteration callback that stops Ipopt: past :attr:`until`, or on :attr:`interrupt`.
 
     Parameters
     ----------
@@ -105,6 +116,8 @@ class Deadline(ca.Callback):
         self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
         self.until = float("inf")
         """``time.perf_counter()`` value [s] after which the solve stops."""
+        self.interrupt = Interrupt()
+        """Stops the solve once requested."""
         self.construct("deadline", {})
 
     def get_n_in(self) -> int:  # noqa: D102 - CasADi's callback protocol
@@ -123,7 +136,7 @@ class Deadline(ca.Callback):
         return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
 
     def eval(self, arg: list) -> list:  # noqa: D102
-        return [1 if time.perf_counter() > self.until else 0]
+        return [1 if self.interrupt.requested or time.perf_counter() > self.until else 0]
 
 
 class SolverCache:
@@ -200,7 +213,7 @@ def build_solver(
     single_threaded_blas()
     log_path = _log_path()
     warm_options = WARM_START_OPTIONS if warm else {}
-    options = {**LINEAR_SOLVER_OPTIONS, **ipopt, **warm_options, "output_file": log_path}
+    options = {**LINEAR_SOLVER_OPTIONS, **ipopt, **warm_options, **own_files(log_path)}
     library = ""
     if jit and compiler() is not None:
         functions, library = compiled_functions(problem)
@@ -218,6 +231,14 @@ def build_solver(
     solver = ca.nlpsol("ocp", "ipopt", nlp, settings)
     seconds = time.perf_counter() - start
     return BuiltSolver(problem, solver, log_path, seconds, deadline, library)
+
+
+def own_files(log_path: str) -> dict[str, str]:
+    """The Ipopt options that name files: its output file ``log_path``, and no options file.
+
+    Without ``option_file_name: ""`` Ipopt reads ``./ipopt.opt`` from the working folder.
+    """
+    return {"output_file": log_path, "option_file_name": ""}
 
 
 @functools.cache

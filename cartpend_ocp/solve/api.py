@@ -15,6 +15,7 @@ from dataclasses import replace
 from typing import Any
 
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES, Tolerances
+from cartpend_ocp.nlp.interrupts import Interrupt, watch_interrupts
 from cartpend_ocp.nlp.solvers import SolverCache
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.loading import validated
@@ -36,6 +37,7 @@ def solve_scenario(
     continuation: bool = True,
     neighbour: Solution | Iterate | None = None,
     cache: SolverCache | None = None,
+    interrupt: Interrupt | None = None,
 ) -> Solution:
     """Plan the scenario's trajectory.
 
@@ -55,6 +57,9 @@ def solve_scenario(
         not verified gives way to the attempts from ``guess``.
     cache : where built solvers are kept and looked up (default: the process's shared
         cache, :func:`cartpend_ocp.nlp.solvers.shared_cache`).
+    interrupt : set it (from another thread, say) to stop the solve; a Ctrl-C or SIGTERM
+        sets it too (:func:`cartpend_ocp.nlp.interrupts.watch_interrupts`). The solve then
+        stops at Ipopt's next iteration and raises ``KeyboardInterrupt``.
 
     Returns
     -------
@@ -65,13 +70,29 @@ def solve_scenario(
     ------
     ScenarioError
         For a scenario (or mapping) that does not validate, one line per problem.
+    KeyboardInterrupt
+        When interrupted: no fallback is tried after it.
     """
     scenario = validated(scenario)  # bad input is refused here, before CasADi sees it
     if feasibility:
         scenario = feasibility_scenario(scenario)
     if isinstance(neighbour, Solution):
         neighbour = neighbour.iterate
-    context = SolveContext.start(scenario, cache=cache, tolerances=tolerances)
+    with watch_interrupts(interrupt) as watched:
+        context = SolveContext.start(
+            scenario, cache=cache, tolerances=tolerances, interrupt=watched
+        )
+        return _solve(scenario, guess, context, continuation, neighbour)
+
+
+def _solve(
+    scenario: Scenario,
+    guess: Trajectory | str | None,
+    context: SolveContext,
+    continuation: bool,
+    neighbour: Iterate | None,
+) -> Solution:
+    """:func:`solve_scenario` of a validated scenario within ``context``."""
     if continuation:
         return solve_with_continuation(scenario, guess, context, neighbour=neighbour)
     if neighbour is not None:

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES, Tolerances
+from cartpend_ocp.nlp.interrupts import Interrupt
 from cartpend_ocp.nlp.solvers import SolverCache, shared_cache
 from cartpend_ocp.scenario.schema import Scenario
 
@@ -74,11 +75,15 @@ class SolveContext:
     cache : where built solvers are kept (shared with other solves of the caller).
     budget : the solve's wall-time budget.
     tolerances : what the verification accepts.
+    interrupt : a Ctrl-C or SIGTERM (or a caller) asking the solve to stop: every Ipopt call
+        stops at its next iteration and raises ``KeyboardInterrupt``
+        (:mod:`cartpend_ocp.nlp.interrupts`).
     """
 
     cache: SolverCache
     budget: Budget
     tolerances: Tolerances = DEFAULT_TOLERANCES
+    interrupt: Interrupt = field(default_factory=Interrupt)
 
     @classmethod
     def start(
@@ -87,6 +92,8 @@ class SolveContext:
         *,
         cache: SolverCache | None = None,
         tolerances: Tolerances = DEFAULT_TOLERANCES,
+        interrupt: Interrupt | None = None,
     ) -> SolveContext:
         """A context for solving ``scenario`` now, with ``cache`` or the process's shared one."""
-        return cls(cache or shared_cache(), Budget.of(scenario), tolerances)
+        budget = Budget.of(scenario)
+        return cls(cache or shared_cache(), budget, tolerances, interrupt or Interrupt())

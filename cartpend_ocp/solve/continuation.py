@@ -64,6 +64,8 @@ class Search:
     context: SolveContext
     attempts: list[Attempt]
     candidates: list[Solution]
+    cut_short: bool = False
+    """True when the time budget ran out before every attempt was tried."""
 
     def record(self, name: str, solution: Solution, seconds: float, real: bool = True) -> None:
         """Keep an attempt; ``real``: solved at the real obstacles (a candidate result)."""
@@ -101,6 +103,7 @@ def solve_with_continuation(
             return replace(solution, attempts=tuple(search.attempts))
     for attempt in _attempts(search, guess):
         if search.out_of_time:
+            search.cut_short = True
             break
         solution = attempt()
         if solution is not None and solution.solved:
@@ -297,7 +300,7 @@ def _failure(search: Search) -> Solution:
     attempts = tuple(search.attempts)
     if not search.candidates:
         message = "no attempt produced a trajectory: " + "; ".join(a.message for a in attempts)
-        return Solution("failed", message, attempts=attempts)
+        return Solution("failed", message + _budget_note(search), attempts=attempts)
     tolerances = search.context.tolerances
     best = min(search.candidates, key=lambda s: _worst(search.scenario, s, tolerances))
     said_infeasible = any(c.status == "infeasible" for c in search.candidates)
@@ -308,7 +311,19 @@ def _failure(search: Search) -> Solution:
         f"({', '.join(a.name + ': ' + a.status for a in attempts)}); closest: "
         f"{best.warm_start}, {best.message}"
     )
+    message += _budget_note(search)
     return replace(best, status=status, message=message, diagnosis=diagnosis, attempts=attempts)
+
+
+def _budget_note(search: Search) -> str:
+    """Why the fallbacks were not all tried, when the time budget cut the search short."""
+    if not search.cut_short:
+        return ""
+    budget, tried = search.context.budget, len(search.attempts)
+    return (
+        f"; the time budget of {budget.total:g} s (solver.time_budget) was used up after "
+        f"{tried} attempt{'s' if tried != 1 else ''}, so the other fallbacks were not tried"
+    )
 
 
 def _worst(scenario: Scenario, solution: Solution, tolerances: Tolerances) -> float:

@@ -24,6 +24,7 @@ from cartpend_ocp.nlp.transcription import (
     scenario_parameters,
 )
 from cartpend_ocp.physics.trajectory import Trajectory
+from cartpend_ocp.scenario.options import log_only
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.guess import initial_variables
@@ -67,6 +68,7 @@ def solve_problem(
     Solution
         ``build_seconds`` is 0 for a cached solver, else the problem's and the solver's.
     """
+    context.interrupt.check()  # one a C library swallowed before this attempt
     built = time.perf_counter()
     warm, jit = iterate is not None, scenario.ocp.jit
     entry, cached = context.cache.solver(problem, ipopt_options(scenario), warm=warm, jit=jit)
@@ -76,12 +78,13 @@ def solve_problem(
     parameters = scenario_parameters(scenario)
     until = context.budget.deadline()
     begin = time.perf_counter()
-    result = entry(until, p=parameters, **start, **problem.bounds(scenario))
+    result = entry(until, context.interrupt, p=parameters, **start, **problem.bounds(scenario))
     solve_seconds = time.perf_counter() - begin
     stats = _plain(entry.solver.stats())
     variables = problem.split(np.asarray(result["x"]).ravel())
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, context.tolerances)
+    context.interrupt.check()  # CVODES turns one into an unverifiable trajectory
     status, message = _status(stats, check)
     return Solution(
         status=status,
@@ -155,7 +158,8 @@ def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:
 def ipopt_options(scenario: Scenario) -> dict[str, Any]:
     """Ipopt's options for the scenario.
 
-    The output file is the solver cache's, the wall time the context's deadline.
+    The output file is the solver cache's, the wall time the context's deadline; nothing is
+    printed on the terminal (a ``print_level`` asked for is the log's: :func:`log_only`).
     """
     ipopt = {
         "max_iter": scenario.solver.max_iter,
@@ -166,7 +170,7 @@ def ipopt_options(scenario: Scenario) -> dict[str, Any]:
         "sb": "yes",
     }
     ipopt.update(scenario.solver.ipopt)
-    return ipopt
+    return log_only(ipopt)
 
 
 def guess_name(scenario: Scenario, guess: Trajectory | str | None) -> str:
