@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from cartpend_ocp.runs.layout import RUN_FIELDS
 from cartpend_ocp.scenario.schema import Scenario
 
 SMALL: dict[str, Any] = {
@@ -152,17 +153,6 @@ def batch_process(paths: list[Path], out: Path, *args: str, solve: str = "slow_s
     )
 
 
-SUMMARY_KEYS = {
-    "name",
-    "status",
-    "objective",
-    "final_time",
-    "iterations",
-    "solve_seconds",
-    "max_abs_force",
-    "min_clearance",
-    "rail_margin",
-    "verification",
-    "analytic",
-}
-"""The fields of summary.json that every run has (docs/run-directory.md)."""
+SUMMARY_KEYS = set(RUN_FIELDS)
+"""The fields of summary.json that every run has (docs/run-directory.md; checked against it in
+tests/runs/test_no_clobbering.py)."""

@@ -55,19 +55,24 @@ from cartpend_ocp.runs.plan import (
     unwritable,
 )
 from cartpend_ocp.runs.rundir import (
+    NotARunError,
     SolveFn,
     clean_stale,
     commit,
     discard,
+    not_a_run,
     read_config,
     read_summary,
     stage_dir,
 )
 from cartpend_ocp.runs.workers import IsolatedRun, Worker
-from cartpend_ocp.scenario.names import safe_name
+from cartpend_ocp.scenario.names import RESERVED, reserved, safe_name
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.sweep import BatchRun
 
+SUMMARY_CSV = RESERVED[0]
+"""The batch's summary table in its output folder (a name no run may take)."""
+RESERVED_LINE = f"a run may not be named {SUMMARY_CSV}: the batch writes its summary table there"
 CSV_FIGURES = (
     "status",
     "final_time",
@@ -148,9 +153,16 @@ def run_batch(
     chain_length : runs per neighbour chain.
     on_start : called once planned, with the number of runs to solve and already complete.
     on_outcome : called with each outcome (the skipped ones first) as it is known.
+
+    Raises
+    ------
+    NotARunError
+        Before anything is written, when ``out`` holds something other than a run directory
+        where a run is to go, or a run takes the name of the summary table.
     """
     out = Path(out)
     runs = [r if isinstance(r, BatchRun) else BatchRun(safe_name(r.name), r) for r in runs]
+    _check_places(runs, out)
     chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers)
     chains = neighbour_chains(runs, chain_length if chained else 1)
     client = _connect(scheduler) if scheduler else None  # before anything is written
@@ -198,6 +210,17 @@ def _execute(
 
 
 # --- planning ------------------------------------------------------------------------------------
+def _check_places(runs: Sequence[BatchRun], out: Path) -> None:
+    """Refuse (:class:`NotARunError`) runs that would replace what is not a run.
+
+    And runs that would take the name of the summary table.
+    """
+    problems = [f"{out / run.name}: {RESERVED_LINE}" for run in runs if reserved(run.name)]
+    problems += [line for run in runs if (line := not_a_run(out / run.name)) is not None]
+    if problems:
+        raise NotARunError(problems)
+
+
 def _check_warm_start(
     warm_start: str, chain_length: int, solve_fn: SolveFn | None, reuse: bool
 ) -> bool:
@@ -385,8 +408,8 @@ def write_summary_csv(runs: Sequence[BatchRun], out: Path) -> Path:
         summary = read_summary(out / run.name)
         if summary is not None:
             writer.writerow(_row(run, summary))
-    target = out / "summary.csv"
-    partial = out / f".summary.csv.tmp-{os.getpid()}"
+    target = out / SUMMARY_CSV
+    partial = out / f".{SUMMARY_CSV}.tmp-{os.getpid()}"
     partial.write_text(buffer.getvalue())
     partial.replace(target)
     return target

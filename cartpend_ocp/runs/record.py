@@ -12,7 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.physics.dense import with_simulated_sampler
+from cartpend_ocp.physics.files import read_limited
 from cartpend_ocp.physics.trajectory import Phase, Trajectory
+from cartpend_ocp.runs.layout import CONFIG, MAX_SUMMARY_BYTES, PLOTS, SUMMARY
+from cartpend_ocp.scenario.errors import ScenarioError, in_file
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.viz.animation import animate
@@ -38,17 +41,62 @@ class RunRecord:
         return tuple(t for t in (self.optimal, self.analytic) if t is not None)
 
 
+class DamagedRunError(ValueError):
+    """A run directory whose files cannot be read back; ``problems`` names each file."""
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
 def load_run(run_dir: str | Path) -> RunRecord:
-    """Read a run directory: config, trajectories (labelled), summary, analytic phases."""
+    """Read a run directory: config, trajectories (labelled), summary, analytic phases.
+
+    Raises
+    ------
+    DamagedRunError
+        Naming the file, for a ``config.yaml`` that is not a valid scenario, a ``summary.json``
+        that is not a JSON object, a trajectory CSV that does not read.
+    """
     run_dir = Path(run_dir)
-    scenario = load_scenario(run_dir / "config.yaml")
-    summary_file = run_dir / "summary.json"
-    summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
-    optimal = _read_trajectory(run_dir / "trajectory.csv", "optimal", scenario)
-    analytic = _read_trajectory(run_dir / "analytic.csv", "analytic", scenario)
+    config = run_dir / CONFIG
+    try:
+        scenario = load_scenario(config)
+    except ScenarioError as err:
+        raise DamagedRunError([in_file(config, line) for line in err.problems]) from None
+    summary = _read_summary(run_dir / SUMMARY)
+    try:
+        optimal = _read_trajectory(run_dir / "trajectory.csv", "optimal", scenario)
+        analytic = _read_trajectory(run_dir / "analytic.csv", "analytic", scenario)
+    except ValueError as err:  # the message names the file and the line
+        raise DamagedRunError([str(err)]) from None
     if analytic is not None:
         analytic = _with_phases(analytic, scenario, summary)
     return RunRecord(run_dir, scenario, optimal, analytic, summary)
+
+
+def _read_summary(path: Path) -> dict[str, Any]:
+    """``summary.json`` as a mapping ({} when absent); :class:`DamagedRunError` when unreadable."""
+    if not path.exists():
+        return {}
+    try:
+        data = json.loads(read_limited(path, MAX_SUMMARY_BYTES, "summary.json"))
+    except json.JSONDecodeError as err:
+        raise DamagedRunError([f"{path}: line {err.lineno}: {err.msg} (not valid JSON)"]) from None
+    except (OSError, ValueError, RecursionError) as err:
+        reason = getattr(err, "strerror", None) or str(err).removeprefix(f"{path}: ")
+        raise DamagedRunError([f"{path}: cannot be read ({reason})"]) from None
+    if not isinstance(data, dict):
+        raise DamagedRunError([f"{path}: not a JSON object"])
+    return data
+
+
+def plots_folder(run: RunRecord) -> Path:
+    """The run's ``plots/`` (:class:`DamagedRunError` when a file has its name)."""
+    plots = run.path / PLOTS
+    if plots.exists() and not plots.is_dir():
+        raise DamagedRunError([f"{plots}: exists and is not a folder"])
+    return plots
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
@@ -56,12 +104,18 @@ def plot_run(run_dir: str | Path) -> list[Path]:
 
     Returns
     -------
-    The paths written, in that order.
+    The paths written, in that order; none when the run has no trajectory.
+
+    Raises
+    ------
+    DamagedRunError
+        For a run directory whose files cannot be read back (:func:`load_run`), or a file
+        where ``plots/`` should be.
     """
     run = load_run(run_dir)
     if not run.trajectories:
         return []
-    plots = run.path / "plots"
+    plots = plots_folder(run)
     written = []
     for name, plot in (
         ("time_series", plot_time_series),
@@ -112,5 +166,5 @@ def animate_run(
     if not run.trajectories:
         raise FileNotFoundError(f"{run.path}: neither trajectory.csv nor analytic.csv")
     shown, *others = run.trajectories
-    target = run.path / "plots" / f"animation.{fmt}"
+    target = plots_folder(run) / f"animation.{fmt}"
     return animate(run.scenario, shown, target, speed=speed, fps=fps, others=others)

@@ -13,6 +13,9 @@ Layout of ``OUT/<name>/``:
 - ``summary.json``: the figures of :func:`cartpend_ocp.check.figures.summarise`, plus ``run``;
 - ``solve.log``: Ipopt's output, and any error's traceback;
 - ``plots/``: the pictures of :func:`cartpend_ocp.runs.record.plot_run`.
+
+Only a run directory (:func:`is_run_dir`) is ever replaced: anything else at ``OUT/<name>``
+raises :class:`NotARunError` and is left as it is.
 """
 
 from __future__ import annotations
@@ -31,19 +34,66 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from cartpend_ocp.nlp.interrupts import watch_interrupts
+from cartpend_ocp.physics.files import read_limited
+from cartpend_ocp.runs.layout import (
+    CONFIG,
+    DONE_MARK,
+    LOG,
+    MAX_SUMMARY_BYTES,
+    PLOTS,
+    RUN_FIELDS,
+    SUMMARY,
+)
+from cartpend_ocp.scenario.errors import ScenarioError, read_yaml_mapping
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.summary import json_ready
 
 SolveFn = Callable[[Scenario], Any]
 """A scenario solver returning an :class:`cartpend_ocp.solve.single.Solution`."""
 
-SUMMARY = "summary.json"
-CONFIG = "config.yaml"
-LOG = "solve.log"
-DONE_MARK = ".done"
-"""Written last by :func:`produce_run`; its absence means the producer died."""
-
 _TEMP = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)-[0-9a-f]+$")
+
+
+class NotARunError(FileExistsError):
+    """Something other than a run directory sits where a run is to go: it is never replaced.
+
+    ``problems`` says what, one line each, naming the path.
+    """
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = list(problems)
+        super().__init__(errno.EEXIST, "; ".join(self.problems))
+
+
+def is_run_dir(path: Path) -> bool:
+    """True when ``path`` is a run directory of this tool.
+
+    A folder (not a symbolic link) holding ``config.yaml`` and a ``summary.json`` with every
+    field of :data:`RUN_FIELDS`.
+    """
+    if path.is_symlink() or not path.is_dir() or not (path / CONFIG).is_file():
+        return False
+    summary = read_summary(path)
+    return summary is not None and all(key in summary for key in RUN_FIELDS)
+
+
+def not_a_run(path: Path) -> str | None:
+    """Why ``path`` may not be replaced by a run; None when it is free or a run directory."""
+    if not (path.exists() or path.is_symlink()) or is_run_dir(path):
+        return None
+    if path.is_symlink():
+        what = "a symbolic link"
+    elif not path.is_dir():
+        what = "a file"
+    elif not (path / CONFIG).is_file():
+        what = f"a folder without {CONFIG}"
+    else:
+        what = f"a folder whose {SUMMARY} is missing or not a run's"
+    return (
+        f"{path}: exists and is not a run directory of cartpend-ocp ({what}); it is never "
+        "replaced: move it away or write the runs elsewhere (--out)"
+    )
 
 
 def stage_dir(out: Path, name: str) -> Path:
@@ -59,12 +109,16 @@ def commit(stage: Path, final: Path, *, replace: bool = True) -> Path:
 
     With ``replace`` an older run at ``final`` is swapped out in one atomic exchange (Linux
     ``renameat2``; elsewhere renamed aside first), so ``final`` never holds a mixture of two
-    runs. Without it an existing ``final`` raises :class:`FileExistsError` and nothing moves.
+    runs. Without it an existing ``final`` raises :class:`FileExistsError` and nothing moves;
+    anything at ``final`` that is not a run directory (:func:`is_run_dir`) raises
+    :class:`NotARunError` and is left alone.
     """
     (stage / DONE_MARK).unlink(missing_ok=True)
-    if not final.exists():
+    if not (final.exists() or final.is_symlink()):
         stage.rename(final)  # refuses a non-empty directory created meanwhile
         return final
+    if (problem := not_a_run(final)) is not None:
+        raise NotARunError([problem])
     if not replace:
         raise FileExistsError(errno.EEXIST, "a run directory already exists", str(final))
     if _exchange(stage, final):
@@ -124,22 +178,20 @@ def _alive(pid: int) -> bool:
 
 # --- reading runs --------------------------------------------------------------------------------
 def read_summary(run_dir: Path) -> dict[str, Any] | None:
-    """The run's ``summary.json``, or None when the run is absent or unreadable."""
+    """The run's ``summary.json`` (a JSON object), or None when absent or unreadable."""
     try:
-        return json.loads((run_dir / SUMMARY).read_text())
-    except (OSError, ValueError):
+        data = json.loads(read_limited(run_dir / SUMMARY, MAX_SUMMARY_BYTES, "summary.json"))
+    except (OSError, ValueError, RecursionError):  # UnicodeDecodeError is a ValueError
         return None
+    return data if isinstance(data, dict) else None
 
 
 def read_config(run_dir: Path) -> dict[str, Any] | None:
-    """The run's ``config.yaml`` as a mapping, or None."""
-    import yaml
-
+    """The run's ``config.yaml`` as a mapping, or None (size and depth capped as a scenario)."""
     try:
-        data = yaml.safe_load((run_dir / CONFIG).read_text())
-    except (OSError, yaml.YAMLError):
+        return read_yaml_mapping(run_dir / CONFIG)
+    except ScenarioError:
         return None
-    return data if isinstance(data, dict) else None
 
 
 # --- producing a run -----------------------------------------------------------------------------
@@ -164,15 +216,20 @@ def produce_run(
     began = time.perf_counter()
     (stage / CONFIG).write_text(scenario.to_yaml())
     log: list[str] = []
-    analytic = _attempt(log, "analytic trajectory", _analytic, scenario)
-    solution = _attempt(log, "solve", solve_fn or _default_solver(), scenario)
+    with watch_interrupts() as interrupt:  # one that CasADi turned into an error stops here
+        analytic = _attempt(log, "analytic trajectory", _analytic, scenario)
+        interrupt.check()
+        solution = _attempt(log, "solve", solve_fn or _default_solver(), scenario)
+        interrupt.check()
     _write_trajectories(stage, solution, analytic)
     summary = _summarise(log, scenario, solution, analytic)
     summary["run"] = run_block(time.perf_counter() - began, _error_of(solution, log), extra)
+    summary["plots"] = None
     _write_log(stage, solution, log)
     write_json(stage / SUMMARY, summary)
     if plots:
-        _plot(stage, log)
+        summary["plots"] = _plot(stage, log)
+        write_json(stage / SUMMARY, summary)
     (stage / DONE_MARK).write_text("")
     return summary
 
@@ -225,6 +282,17 @@ def failure_summary(scenario: Scenario | None, name: str, message: str) -> dict[
     summary.update(dict.fromkeys((*figures, "min_clearance", "rail_margin", "verification")))
     summary["analytic"] = None
     return summary
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` by way of a hidden file beside it: all of it or nothing."""
+    partial = path.with_name(f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+    try:
+        partial.write_text(text)
+        partial.replace(path)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
@@ -303,13 +371,28 @@ def _write_log(stage: Path, solution: Any, log: list[str]) -> None:
     (stage / LOG).write_text(text + "".join(f"\n{entry}" for entry in log))
 
 
-def _plot(stage: Path, log: list[str]) -> None:
+def _plot(stage: Path, log: list[str]) -> dict[str, Any]:
+    """Draw the run's pictures; the ``plots`` entry of its summary: ``files`` and ``error``.
+
+    Pictures are not worth losing a solved run for: a failure is recorded (``error``, and the
+    traceback in ``solve.log``) and ``plots/`` removed rather than left half-drawn.
+    """
     try:
         from cartpend_ocp.runs.record import plot_run
 
-        plot_run(stage)
-    except Exception as err:  # pictures are not worth losing a solved run for
+        written = plot_run(stage)
+    except Exception as err:
         message = f"--- plots raised {type(err).__name__}: {err}\n{traceback.format_exc()}"
         with (stage / LOG).open("a") as f:
             f.write("\n" + message)
         log.append(message)
+        shutil.rmtree(stage / PLOTS, ignore_errors=True)
+        return {"files": [], "error": f"{type(err).__name__}: {_reason(err)}"}
+    return {"files": [Path(p).relative_to(stage).as_posix() for p in written], "error": None}
+
+
+def _reason(err: Exception) -> str:
+    """An error in words, its file named (an OSError's text names neither)."""
+    if isinstance(err, OSError) and err.strerror:
+        return f"{err.strerror}: {err.filename}" if err.filename else err.strerror
+    return str(err)

@@ -65,15 +65,22 @@ def test_a_raising_solver_is_recorded_as_failed(tmp_path: Path, scenario):
     assert (stage / "config.yaml").exists() and (stage / "analytic.csv").exists()
 
 
+def run_like(stage: Path) -> Path:
+    """``stage`` with the files by which a run directory is recognised."""
+    (stage / "config.yaml").write_text("name: run\n")
+    write_json(stage / "summary.json", dict.fromkeys(SUMMARY_KEYS))
+    return stage
+
+
 def test_commit_renames_and_replaces_whole_runs(tmp_path: Path):
-    first = stage_dir(tmp_path, "run")
+    first = run_like(stage_dir(tmp_path, "run"))
     (first / "a.txt").write_text("old")
     (first / "old-only.txt").write_text("old")
     final = commit(first, tmp_path / "run")
-    second = stage_dir(tmp_path, "run")
+    second = run_like(stage_dir(tmp_path, "run"))
     (second / "a.txt").write_text("new")
     commit(second, final)
-    assert {p.name for p in final.iterdir()} == {"a.txt"}
+    assert {p.name for p in final.iterdir()} == {"a.txt", "config.yaml", "summary.json"}
     assert (final / "a.txt").read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
     third = stage_dir(tmp_path, "run")
