@@ -1,8 +1,8 @@
-"""What each ``cartpend-ocp`` subcommand does (the parser is in :mod:`cartpend_ocp.cli.main`).
+"""What the ``solve``, ``analytic`` and ``batch`` subcommands do, and the checks all share.
 
+The parser is :mod:`cartpend_ocp.cli.parser`, the picture commands :mod:`cartpend_ocp.cli.pictures`.
 Each command takes the parsed arguments and returns an exit code; bad input is raised as
-:class:`BadInputError` before anything is written. Pictures come from :mod:`cartpend_ocp.viz.plots`,
-:mod:`cartpend_ocp.viz.animation` and :mod:`cartpend_ocp.seed.portrait`; nothing is drawn here.
+:class:`BadInputError` before anything is written.
 """
 
 from __future__ import annotations
@@ -11,37 +11,39 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cartpend_ocp.cli.terminal import BatchProgress, format_analytic, format_batch, format_run
-from cartpend_ocp.runs.rundir import commit, discard, produce_run, stage_dir
+from cartpend_ocp.cli.codes import BAD_INPUT as BAD_INPUT  # re-exported
+from cartpend_ocp.cli.codes import INTERNAL_ERROR as INTERNAL_ERROR  # re-exported
+from cartpend_ocp.cli.codes import (
+    INTERRUPTED,
+    NOT_VERIFIED,
+    PROG,
+    SOLVED,
+    BadInputError,
+)
+from cartpend_ocp.cli.terminal import (
+    BatchProgress,
+    format_analytic,
+    format_batch,
+    format_run,
+    stdout_to_stderr,
+)
+from cartpend_ocp.runs.rundir import (
+    NotARunError,
+    commit,
+    discard,
+    not_a_run,
+    produce_run,
+    stage_dir,
+    write_atomic,
+)
 from cartpend_ocp.scenario.errors import ScenarioError, in_file
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.scenario.names import safe_name
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.summary import json_ready
-
-SOLVED = 0
-"""Exit code: solved and verified (for ``analytic``, ``plot``...: done)."""
-NOT_VERIFIED = 1
-"""Exit code: the solver did not reach a verified solution; the run directory says why."""
-BAD_INPUT = 2
-"""Exit code: bad input, one line per problem on stderr, nothing written."""
-INTERNAL_ERROR = 70
-"""Exit code: a bug in cartpend-ocp (``EX_SOFTWARE`` of sysexits.h); one line on stderr."""
-INTERRUPTED = 130
-"""Exit code: Ctrl-C or SIGTERM; nothing half-written is left."""
-PROG = "cartpend-ocp"
-
-
-class BadInputError(Exception):
-    """Input refused before anything is written; ``problems`` holds one line each."""
-
-    def __init__(self, problems: Sequence[str]) -> None:
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))
 
 
 # --- solve and analytic --------------------------------------------------------------------------
@@ -59,15 +61,16 @@ def solve_command(args: argparse.Namespace) -> int:
         scenario = feasibility_scenario(scenario)
     check_out(args.out)
     target = args.out / safe_name(scenario.name)
-    if not args.overwrite:
-        check_free(target)
+    check_place(target, overwrite=args.overwrite)
     try:
-        path, summary = solve_into(
-            scenario, args.out, plots=not args.no_plots, overwrite=args.overwrite
-        )
+        with stdout_to_stderr():  # what C libraries print while solving is not the result
+            path, summary = solve_into(
+                scenario, args.out, plots=not args.no_plots, overwrite=args.overwrite
+            )
     except OSError as err:
         print(f"{PROG}: error: cannot write {target}: {_reason(err)}", file=sys.stderr)
         return NOT_VERIFIED
+    warn_pictures(summary, path)
     if args.json:
         print_json({"run_dir": str(path.resolve()), **summary})
     else:
@@ -81,27 +84,48 @@ def solve_into(
     """Produce the run of ``scenario`` in this process and commit it to ``out/<name>``.
 
     Nothing is left behind on failure. Without ``overwrite`` an existing run raises
-    :class:`BadInputError` (it may have appeared while solving).
+    :class:`BadInputError` (it may have appeared while solving), as does anything at
+    ``out/<name>`` that is not a run directory, with or without ``overwrite``.
     """
     name = safe_name(scenario.name)
     stage = stage_dir(out, name)
     try:
         summary = produce_run(scenario, stage, plots=plots)
         return commit(stage, out / name, replace=overwrite), summary
+    except NotARunError as err:
+        discard(stage)
+        raise BadInputError(err.problems) from None
     except FileExistsError:
         discard(stage)
-        check_free(out / name)
+        check_place(out / name, overwrite=False)
         raise
     except BaseException:
         discard(stage)
         raise
 
 
-def check_free(target: Path) -> None:
-    """Refuse to write a run where one exists already."""
-    if target.exists():
+def check_place(target: Path, *, overwrite: bool) -> None:
+    """Refuse to put a run where something other than a run directory is.
+
+    Without ``overwrite``, also where a run directory is already.
+    """
+    problem = not_a_run(target)
+    if problem is not None:
+        raise BadInputError([problem])
+    if target.exists() and not overwrite:
         raise BadInputError(
             [f"{target}: a run directory exists already (use --overwrite to replace it)"]
+        )
+
+
+def warn_pictures(summary: dict[str, Any], path: Path) -> None:
+    """Say on stderr when the run's pictures could not be drawn (the run itself is kept)."""
+    error = (summary.get("plots") or {}).get("error")
+    if error:
+        print(
+            f"{PROG}: warning: the pictures of {path.resolve()} were not drawn: {error} "
+            f"(the run is complete; '{PROG} plot RUN_DIR' draws them again)",
+            file=sys.stderr,
         )
 
 
@@ -114,13 +138,19 @@ def analytic_command(args: argparse.Namespace) -> int:
     from cartpend_ocp.seed.analytic import analytic_trajectory
 
     scenario = read_scenario(args.file)
+    if args.csv is not None:
+        check_file_target("--csv", args.csv)
     try:
         solution = analytic_trajectory(scenario)
     except ValueError as err:
-        print(f"{PROG}: {scenario.name}: no analytic trajectory: {err}")
+        print(f"{PROG}: {scenario.name}: no analytic trajectory: {err}", file=sys.stderr)
         return NOT_VERIFIED
     if args.csv is not None:
-        solution.trajectory.write_csv(args.csv)
+        try:
+            write_atomic(args.csv, solution.trajectory.to_csv())
+        except OSError as err:
+            print(f"{PROG}: error: cannot write {args.csv}: {_reason(err)}", file=sys.stderr)
+            return NOT_VERIFIED
     body = _analytic_body(scenario, solution)
     if args.json:
         print_json(body)
@@ -158,7 +188,7 @@ def batch_command(args: argparse.Namespace) -> int:
         runs = collect_runs(args.paths)
     except ScenarioError as err:
         raise BadInputError(err.problems) from None
-    check_out(args.out)
+    check_out(args.out)  # and run_batch refuses what is not a run where a run is to go
     progress = BatchProgress(args.out, enabled=not (args.no_progress or args.json))
     try:
         result = run_batch(
@@ -176,6 +206,8 @@ def batch_command(args: argparse.Namespace) -> int:
         )
     except SchedulerError as err:
         raise BadInputError([str(err)]) from None
+    except NotARunError as err:
+        raise BadInputError(err.problems) from None
     finally:
         progress.close()
     if args.json:
@@ -224,59 +256,6 @@ def _batch_body(result: Any) -> dict[str, Any]:
     }
 
 
-# --- pictures ------------------------------------------------------------------------------------
-def plot_command(args: argparse.Namespace) -> int:
-    """``plot RUN_DIR``: the run's pictures under ``RUN_DIR/plots/``."""
-    from cartpend_ocp.runs.record import plot_run
-
-    check_run_dir(args.run_dir)
-    for path in plot_run(args.run_dir):
-        print(Path(path).resolve())
-    return SOLVED
-
-
-def animate_command(args: argparse.Namespace) -> int:
-    """``animate RUN_DIR [--speed X] [--fps N] [--format gif|mp4]``."""
-    from cartpend_ocp.runs.record import animate_run
-
-    check_run_dir(args.run_dir)
-    for option, value in (("--speed", args.speed), ("--fps", args.fps)):
-        if not value > 0:
-            raise BadInputError([f"{option}: must be > 0, got {value:g}"])
-    try:
-        path = animate_run(args.run_dir, speed=args.speed, fps=args.fps, fmt=args.format)
-    except (RuntimeError, FileNotFoundError) as err:
-        raise BadInputError([str(err)]) from None
-    print(Path(path).resolve())
-    return SOLVED
-
-
-def portrait_command(args: argparse.Namespace) -> int:
-    """``portrait FILE [--force F] [--run RUN_DIR]... [--out PATH]``."""
-    from cartpend_ocp.viz.portrait import plot_portrait
-
-    scenario = read_scenario(args.file)
-    for run_dir in args.run:
-        check_run_dir(run_dir)
-    trajectories = [t for run_dir in args.run for t in _run_trajectories(run_dir, len(args.run))]
-    path = args.out or Path(f"{safe_name(scenario.name)}-portrait.png")
-    model = scenario.model.to_model()
-    plot_portrait(model, args.force, trajectories=trajectories, path=path)
-    print(path.resolve())
-    return SOLVED
-
-
-def _run_trajectories(run_dir: Path, runs: int) -> list:
-    from cartpend_ocp.physics.trajectory import Trajectory
-
-    found = []
-    for label, file in (("optimal", "trajectory.csv"), ("analytic", "analytic.csv")):
-        if (run_dir / file).is_file():
-            name = label if runs == 1 else f"{run_dir.name} {label}"
-            found.append(Trajectory.read_csv(run_dir / file, label=name))
-    return found
-
-
 # --- shared --------------------------------------------------------------------------------------
 def read_scenario(path: Path) -> Scenario:
     """:func:`load_scenario`, its problems turned into :class:`BadInputError` naming the file."""
@@ -287,12 +266,24 @@ def read_scenario(path: Path) -> Scenario:
 
 
 def check_out(out: Path) -> None:
-    """Refuse an output folder that cannot be one."""
+    """Refuse an output folder that cannot be one (a file, below a file, not writable)."""
     if out.exists() and not out.is_dir():
         raise BadInputError([f"--out {out}: exists and is not a folder"])
     parent = next((p for p in (out, *out.parents) if p.exists()), Path("."))
+    if not parent.is_dir():
+        raise BadInputError([f"--out {out}: {parent} is a file, not a folder"])
     if not os.access(parent, os.W_OK):
         raise BadInputError([f"--out {out}: {parent} is not writable"])
+
+
+def check_file_target(option: str, path: Path) -> None:
+    """Refuse a file to write that cannot be one: a folder, or in a folder that is not one."""
+    if path.is_dir():
+        raise BadInputError([f"{option} {path}: is a folder, not a file"])
+    if not path.parent.is_dir():
+        raise BadInputError([f"{option} {path}: {path.parent} is not a folder"])
+    if not os.access(path.parent, os.W_OK):
+        raise BadInputError([f"{option} {path}: {path.parent} is not writable"])
 
 
 def check_run_dir(run_dir: Path) -> None:

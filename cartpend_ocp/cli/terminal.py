@@ -6,7 +6,10 @@ be copied; progress goes to stderr, results to stdout.
 
 from __future__ import annotations
 
+import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +38,9 @@ def format_run(summary: dict[str, Any], path: Path) -> str:
     error = (summary.get("run") or {}).get("error")
     if error:
         lines.append(f"  error ({error.get('kind')}): {error.get('message')}")
+    pictures = (summary.get("plots") or {}).get("error")
+    if pictures:
+        lines.append(f"  pictures NOT drawn: {pictures}")
     lines += ["", "run directory:", f"  {path}"]
     return "\n".join(lines)
 
@@ -119,6 +125,10 @@ def format_batch(result: Any) -> str:
     for outcome in result.outcomes:
         if outcome.status != "solved":
             lines.append(f"  {outcome.status:10} {outcome.path.resolve()}  {_why(outcome)}")
+    undrawn = [o for o in result.outcomes if (o.summary.get("plots") or {}).get("error")]
+    if undrawn:
+        lines.append(f"pictures NOT drawn for {len(undrawn)} runs (solve.log says why):")
+        lines += [f"  {o.path.resolve()}  {o.summary['plots']['error']}" for o in undrawn]
     lines += ["summary:", f"  {result.summary_csv.resolve()}"]
     return "\n".join(lines)
 
@@ -180,14 +190,34 @@ class BatchProgress:
 
 
 def _figures(summary: dict[str, Any]) -> str:
+    pictures = (summary.get("plots") or {}).get("error")
+    said = f"  (pictures NOT drawn: {pictures})" if pictures else ""
     if summary.get("status") != "solved":
-        return _why_summary(summary)
+        return _why_summary(summary) + said
     return (
         f"T={_number(summary.get('final_time'), 1.0, '{:.3f}')} s  "
         f"objective={_number(summary.get('objective'), 1.0, '{:.4g}')}"
-    )
+    ) + said
 
 
 def _why_summary(summary: dict[str, Any]) -> str:
     error = (summary.get("run") or {}).get("error") or {}
     return str(error.get("message") or summary.get("message") or "")
+
+
+@contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """Point file descriptor 1 at stderr for the duration.
+
+    What C libraries (Ipopt, CasADi) print while a command works then never mixes with the
+    results it prints on stdout (``--json``) after.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)

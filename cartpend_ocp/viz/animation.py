@@ -1,25 +1,29 @@
 """Animation of a trajectory: cart, rod and bob over the rail among the obstacles.
 
-GIFs are written by Pillow (no external program needed), MP4 with matplotlib's
-:class:`~matplotlib.animation.FFMpegWriter` only where ffmpeg is installed. Frames are spaced
-evenly over the trajectory, ``ceil(duration / speed * fps) + 1`` of them, so the first shows the
-start, the last the final state, and playback at ``fps`` runs at ``speed`` times real time (to
-within a frame).
+GIFs are written here, frame by frame, with Pillow's encoder (no external program needed), MP4
+with matplotlib's :class:`~matplotlib.animation.FFMpegWriter` only where ffmpeg is installed.
+Frames are spaced evenly over the trajectory, ``ceil(duration / speed * fps) + 1`` of them, so
+the first shows the start, the last the final state, and playback at ``fps`` runs at ``speed``
+times real time (to within a frame). At most :data:`MAX_FRAMES` frames are made: more raise
+:class:`TooManyFramesError` before any is drawn.
 
 A GIF's frames are blitted: the static figure (rail, obstacles, paths, legend, axes) is drawn
 once, and each frame restores that background and draws over it only the artists from the first
 moving one on, in the axes' own drawing order, so every frame has the pixels of a full redraw.
+Each frame is streamed to the file as it is drawn (only the rectangle that changed since the
+previous one), so memory does not grow with the number of frames.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import struct
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from operator import attrgetter
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import matplotlib as mpl
 import numpy as np
@@ -28,7 +32,7 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import FancyArrowPatch, Rectangle
-from PIL import Image
+from PIL import GifImagePlugin, Image
 
 from cartpend_ocp.physics.dense import dense_times, tabulated
 from cartpend_ocp.physics.trajectory import Trajectory
@@ -47,11 +51,34 @@ ARROW_LENGTH = 0.25
 """Arrow length [m] drawn for the trajectory's peak force (the number is in the corner)."""
 
 
+MAX_FRAMES = 3000
+"""Most frames of one animation (two minutes at 25 frames per second; drawing takes some
+20 ms a frame here): a slower ``speed`` or higher ``fps`` raises :class:`TooManyFramesError`."""
+
+
+class TooManyFramesError(ValueError):
+    """An animation of more than :data:`MAX_FRAMES` frames was asked for."""
+
+
 def frame_count(duration: float, speed: float = 1.0, fps: float = 25) -> int:
-    """Number of frames, ``ceil(duration / speed * fps) + 1``."""
-    if speed <= 0 or fps <= 0:
+    """Number of frames, ``ceil(duration / speed * fps) + 1``.
+
+    Raises
+    ------
+    ValueError
+        For a ``speed`` or ``fps`` that is not a positive number.
+    TooManyFramesError
+        Past :data:`MAX_FRAMES` frames.
+    """
+    if not (speed > 0 and fps > 0 and math.isfinite(fps)):
         raise ValueError(f"speed ({speed:g}) and fps ({fps:g}) must be positive")
-    return math.ceil(duration / speed * fps - 1e-9) + 1
+    frames = duration / speed * fps
+    if not frames < MAX_FRAMES:  # also an overflow to inf
+        raise TooManyFramesError(
+            f"{duration:.3g} s at speed {speed:g} and {fps:g} frames per second makes "
+            f"{frames:,.0f} frames, more than the {MAX_FRAMES:,} an animation may have"
+        )
+    return math.ceil(frames - 1e-9) + 1
 
 
 def frame_times(trajectory: Trajectory, speed: float = 1.0, fps: float = 25) -> np.ndarray:
@@ -272,31 +299,83 @@ def _check_format(suffix: str) -> None:
 
 
 def _write_gif(scene: Scene, times: np.ndarray, path: Path, fps: float) -> None:
-    """The blitted frames as a looping GIF, each shown ``1 / fps`` s (whole milliseconds).
+    """The blitted frames as a looping GIF, each shown ``1 / fps`` s (whole hundredths).
 
-    All frames share one palette (:class:`_Palette`), made from the first, middle and last.
+    All frames share one palette (:class:`_Palette`), made from the first, middle and last;
+    each is written as it is drawn (:class:`_GifStream`).
     """
     samples = [np.array(frame) for frame in scene.frames(times[[0, times.size // 2, -1]])]
     palette = _Palette(samples)
-    images = [palette.image(pixels) for pixels in scene.frames(times)]
-    images[0].save(
-        path,
-        format="GIF",
-        save_all=True,
-        append_images=images[1:],
-        duration=int(1000 / fps),
-        loop=0,
-    )
+    delay = max(1, int(100 / fps + 1e-9))
+    with path.open("wb") as file:
+        gif = _GifStream(file, palette.flat, delay)
+        for pixels in scene.frames(times):
+            gif.add(palette.indices(pixels))
+        gif.close()
+
+
+class _GifStream:
+    """A looping GIF written frame by frame: each the rectangle that changed since the last.
+
+    Within it, the pixels that did not change are transparent (palette index
+    :data:`_Palette.CLEAR`), so the frame before shows through and the frame compresses well.
+
+    Parameters
+    ----------
+    file : the binary file written to.
+    palette : the global palette, 256 RGB triples (768 values).
+    delay : how long each frame is shown [1/100 s].
+    """
+
+    LOOP = b"!\xff\x0bNETSCAPE2.0\x03\x01\x00\x00\x00"
+    """The application extension that makes viewers loop the animation for ever."""
+
+    def __init__(self, file: BinaryIO, palette: Sequence[int], delay: int) -> None:
+        self.file, self.palette, self.delay = file, bytes(palette[:768]).ljust(768, b"\0"), delay
+        self.previous: np.ndarray | None = None
+
+    def add(self, index: np.ndarray) -> None:
+        """Append the frame of palette indices ``index`` (H, W) uint8."""
+        if self.previous is None:
+            height, width = index.shape
+            screen = struct.pack("<HHBBB", width, height, 0xF7, 0, 0)  # 256-colour table
+            self.file.write(b"GIF89a" + screen + self.palette + self.LOOP)
+            box = (0, 0, width, height)
+        else:
+            box = _changed_box(self.previous, index)
+        left, top, right, bottom = box
+        part = index[top:bottom, left:right].copy()
+        if self.previous is not None:
+            part[part == self.previous[top:bottom, left:right]] = _Palette.CLEAR
+        flags = 1 << 2 | 1  # keep this frame under the next; CLEAR is transparent
+        control = struct.pack("<BBBBHBB", 0x21, 0xF9, 4, flags, self.delay, _Palette.CLEAR, 0)
+        image = Image.fromarray(part, mode="P")
+        self.file.write(control + b"".join(GifImagePlugin.getdata(image, offset=(left, top))))
+        self.previous = index
+
+    def close(self) -> None:
+        """End the file (its trailer)."""
+        self.file.write(b";")
+
+
+def _changed_box(before: np.ndarray, after: np.ndarray) -> tuple[int, int, int, int]:
+    """(left, top, right, bottom) of the pixels that differ; one pixel where none does."""
+    changed = before != after
+    rows, cols = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
+    if rows.size == 0:
+        return (0, 0, 1, 1)
+    return (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
 
 
 class _Palette:
     """One 256-colour palette for every frame, and each pixel's nearest colour in it.
 
-    The palette is Pillow's median cut of sample frames (what Pillow would make of a single
-    frame). Pixels are mapped through a table over all 2**24 colours (32 MB), filled in as
-    colours turn up (a few thousand in a whole animation): a frame costs a lookup, not a
-    quantization, and the static background keeps its palette indices from frame to frame, so
-    each GIF frame stores only the part that moved.
+    The palette is Pillow's median cut of sample frames into 255 colours (what Pillow would
+    make of a single frame), index :data:`CLEAR` left for the GIF's transparency. Pixels are
+    mapped through a table over all 2**24 colours (32 MB), filled in as colours turn up (a few
+    thousand in a whole animation): a frame costs a lookup, not a quantization, and the static
+    background keeps its palette indices from frame to frame, so each GIF frame stores only the
+    part that moved.
 
     Parameters
     ----------
@@ -304,25 +383,26 @@ class _Palette:
     """
 
     UNKNOWN = 256
+    CLEAR = 255
+    """The palette index no pixel maps to: transparent in every frame but the first."""
 
     def __init__(self, samples: Sequence[np.ndarray]) -> None:
         mosaic = Image.fromarray(np.vstack([sample[..., :3] for sample in samples]))
-        self.flat = mosaic.convert("P", palette=Image.Palette.ADAPTIVE).getpalette()
-        self.colours = np.array(self.flat, dtype=np.int64).reshape(-1, 3)
+        adaptive = mosaic.convert("P", palette=Image.Palette.ADAPTIVE, colors=self.CLEAR)
+        self.colours = np.array(adaptive.getpalette(), dtype=np.int64).reshape(-1, 3)
+        self.colours = self.colours[: self.CLEAR]
+        self.flat = [int(v) for v in self.colours.ravel()]
         self._table = np.full(1 << 24, self.UNKNOWN, dtype=np.uint16)
 
-    def image(self, rgba: np.ndarray) -> Image.Image:
-        """The (H, W, 4) RGBA frame as a palette image."""
+    def indices(self, rgba: np.ndarray) -> np.ndarray:
+        """The palette index (H, W) uint8 of each pixel of the (H, W, 4) RGBA frame."""
         keys = rgba.view("<u4")[..., 0] & 0xFFFFFF  # r + g << 8 + b << 16
         index = self._table[keys]
         unknown = index == self.UNKNOWN
         if unknown.any():
             self._learn(np.unique(keys[unknown]))
             index = self._table[keys]
-        height, width = index.shape
-        image = Image.frombytes("P", (width, height), index.astype(np.uint8).tobytes())
-        image.putpalette(self.flat)
-        return image
+        return index.astype(np.uint8)
 
     def _learn(self, keys: np.ndarray) -> None:
         """Enter the nearest palette colour (least squared RGB distance) of each new colour."""

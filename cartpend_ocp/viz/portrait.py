@@ -24,6 +24,15 @@ Span = tuple[float, float]
 """A (low, high) range of an axis."""
 PATH_SAMPLES = DENSE_SAMPLES
 """Points at which a trajectory's path is drawn (on its interpolant, nodes included)."""
+MAX_FORCE_WEIGHTS = 100.0
+"""Largest constant force of a portrait, in weights of the cart and bob, ``(M + m) g``: at
+100 weights the rest points already lean 89.4 degrees, and the separatrices' speeds make the
+integration slow (3.5 s for the AAU rig here; a million newtons did not finish in two minutes)."""
+
+
+def force_bound(model: CartPendulum) -> float:
+    """The largest ``|force|`` [N] :func:`plot_portrait` draws for ``model``."""
+    return MAX_FORCE_WEIGHTS * (model.cart_mass + model.pendulum_mass) * model.gravity
 
 
 # --- the picture ----------------------------------------------------------------------------
@@ -49,8 +58,18 @@ def plot_portrait(
     the ``(theta, dtheta)`` paths of ``trajectories`` (by their labels, sampled densely by
     :func:`phase_path`). ``dtheta_range`` [rad/s] defaults to 1.4 times the separatrices'
     reach, widened to 1.15 times the trajectories' reach where they come within 5 % of its
-    edge. Saved as PNG when ``path`` is given.
+    edge. Saved when ``path`` is given (its suffix is the format).
+
+    Raises
+    ------
+    ValueError
+        For a ``force`` that is not finite or beyond :func:`force_bound`.
     """
+    if not abs(force) <= force_bound(model):
+        raise ValueError(
+            f"force {force:g} N: must be a finite number of at most {force_bound(model):.4g} N "
+            f"in size ({MAX_FORCE_WEIGHTS:g} times the weight (M + m) g)"
+        )
     rest = equilibria(model, force, (theta_range[0] - 1.0, theta_range[1] + 1.0))
     curves = [
         branch
