@@ -66,6 +66,8 @@ from cartpend_ocp.runs.rundir import (
     stage_dir,
 )
 from cartpend_ocp.runs.workers import IsolatedRun, Worker
+from cartpend_ocp.scenario.errors import ScenarioError
+from cartpend_ocp.scenario.loading import parse_scenario
 from cartpend_ocp.scenario.names import RESERVED, reserved, safe_name
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.sweep import BatchRun
@@ -240,11 +242,28 @@ def _complete(run: BatchRun, out: Path, retry_failed: bool) -> Outcome | None:
     """The run's outcome if ``out`` already holds it for the same resolved config."""
     path = out / run.name
     summary = read_summary(path)
-    if summary is None or read_config(path) != run.scenario.to_dict():
+    if summary is None or not _same_config(path, run.scenario):
         return None
     if retry_failed and summary.get("status") != "solved":
         return None
     return Outcome(run, path, summary, skipped=True)
+
+
+def _same_config(run_dir: Path, scenario: Scenario) -> bool:
+    """True when the run directory's ``config.yaml`` resolves to ``scenario``.
+
+    Compared as mappings first, then as parsed scenarios, so that a run written before a change
+    in how ``config.yaml`` is written (``box: null`` was) still counts as complete.
+    """
+    config = read_config(run_dir)
+    if config is None:
+        return False
+    if config == scenario.to_dict():
+        return True
+    try:
+        return parse_scenario(config) == scenario
+    except ScenarioError:
+        return False
 
 
 class _Collector:

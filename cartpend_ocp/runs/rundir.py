@@ -250,6 +250,7 @@ def write_failure(
     (stage / CONFIG).write_text(scenario.to_yaml())
     summary = failure_summary(scenario, scenario.name, message)
     summary["run"] = run_block(seconds, {"kind": kind, "message": message})
+    summary["plots"] = None
     write_json(stage / SUMMARY, summary)
     with (stage / LOG).open("a") as log:
         log.write(f"--- run failed ({kind}): {message}\n")

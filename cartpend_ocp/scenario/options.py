@@ -23,7 +23,7 @@ import casadi as ca
 from cartpend_ocp.scenario.errors import number_hint, show
 
 FILE_OPTIONS = {
-    "output_file": "Ipopt's output goes to the run's solve.log (file_print_level sets its detail)",
+    "output_file": "Ipopt's output goes to the run's solve.log, file_print_level sets its detail",
     "option_file_name": "options are given here, in solver.ipopt",
     "hsllib": "it loads a library of code",
     "pardisolib": "it loads a library of code",

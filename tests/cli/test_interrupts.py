@@ -76,6 +76,25 @@ def test_the_flag_stops_an_ipopt_call_from_the_solve_context(tmp_path):
         solve_scenario(scenario, interrupt=interrupt)
 
 
+def test_a_caller_stops_a_running_solve_from_another_thread():
+    """No signal at all: the Ipopt iteration callback sees the flag and stops the solve."""
+    import threading
+
+    from cartpend_ocp.nlp.interrupts import Interrupt
+    from cartpend_ocp.scenario.loading import load_scenario
+    from cartpend_ocp.solve.api import solve_scenario
+
+    interrupt = Interrupt()
+    scenario = load_scenario(HARD)  # half a minute of fallbacks if nothing stops it
+    timer = threading.Timer(1.0, lambda: setattr(interrupt, "requested", True))
+    timer.start()
+    began = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        solve_scenario(scenario, interrupt=interrupt)
+    timer.join()
+    assert time.monotonic() - began < 6
+
+
 def test_ctrl_c_during_start_up_is_a_quiet_130():
     """A KeyboardInterrupt while the heavy modules (CasADi) are still being imported."""
     script = (

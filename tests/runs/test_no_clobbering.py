@@ -137,3 +137,26 @@ def test_no_pictures_asked_for_is_recorded_as_none(flag, tmp_path):
     out = tmp_path / "d"
     assert main(["solve", str(path), "--out", str(out), flag]) == 0
     assert json.loads((out / "small" / "summary.json").read_text())["plots"] is None
+
+
+def test_a_run_written_with_the_old_null_keys_still_counts_as_complete(tmp_path):
+    """``config.yaml`` no longer writes ``box: null``: a batch resumed over older runs skips
+    them."""
+    import yaml
+    from run_support import course
+
+    from cartpend_ocp.runs.batch import run_batch
+    from cartpend_ocp.scenario.sweep import collect_runs
+
+    data = course()
+    data["ocp"] = TINY
+    data["obstacles"]["items"][0].pop("name")
+    runs = collect_runs([write_yaml(tmp_path / "c.yaml", data)])
+    out = tmp_path / "d"
+    (first,) = run_batch(runs, out, 1, plots=False).outcomes
+    config = yaml.safe_load((first.path / "config.yaml").read_text())
+    for item in config["obstacles"]["items"]:
+        item.update({key: item.get(key) for key in ("box", "circle", "name")})
+    (first.path / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    (again,) = run_batch(runs, out, 1, plots=False).outcomes
+    assert again.skipped
