@@ -55,19 +55,26 @@ from cartpend_ocp.runs.plan import (
     unwritable,
 )
 from cartpend_ocp.runs.rundir import (
+    NotARunError,
     SolveFn,
     clean_stale,
     commit,
     discard,
+    not_a_run,
     read_config,
     read_summary,
     stage_dir,
 )
 from cartpend_ocp.runs.workers import IsolatedRun, Worker
-from cartpend_ocp.scenario.names import safe_name
+from cartpend_ocp.scenario.errors import ScenarioError
+from cartpend_ocp.scenario.loading import parse_scenario
+from cartpend_ocp.scenario.names import RESERVED, reserved, safe_name
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.scenario.sweep import BatchRun
 
+SUMMARY_CSV = RESERVED[0]
+"""The batch's summary table in its output folder (a name no run may take)."""
+RESERVED_LINE = f"a run may not be named {SUMMARY_CSV}: the batch writes its summary table there"
 CSV_FIGURES = (
     "status",
     "final_time",
@@ -148,9 +155,16 @@ def run_batch(
     chain_length : runs per neighbour chain.
     on_start : called once planned, with the number of runs to solve and already complete.
     on_outcome : called with each outcome (the skipped ones first) as it is known.
+
+    Raises
+    ------
+    NotARunError
+        Before anything is written, when ``out`` holds something other than a run directory
+        where a run is to go, or a run takes the name of the summary table.
     """
     out = Path(out)
     runs = [r if isinstance(r, BatchRun) else BatchRun(safe_name(r.name), r) for r in runs]
+    _check_places(runs, out)
     chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers)
     chains = neighbour_chains(runs, chain_length if chained else 1)
     client = _connect(scheduler) if scheduler else None  # before anything is written
@@ -198,6 +212,17 @@ def _execute(
 
 
 # --- planning ------------------------------------------------------------------------------------
+def _check_places(runs: Sequence[BatchRun], out: Path) -> None:
+    """Refuse (:class:`NotARunError`) runs that would replace what is not a run.
+
+    And runs that would take the name of the summary table.
+    """
+    problems = [f"{out / run.name}: {RESERVED_LINE}" for run in runs if reserved(run.name)]
+    problems += [line for run in runs if (line := not_a_run(out / run.name)) is not None]
+    if problems:
+        raise NotARunError(problems)
+
+
 def _check_warm_start(
     warm_start: str, chain_length: int, solve_fn: SolveFn | None, reuse: bool
 ) -> bool:
@@ -217,11 +242,28 @@ def _complete(run: BatchRun, out: Path, retry_failed: bool) -> Outcome | None:
     """The run's outcome if ``out`` already holds it for the same resolved config."""
     path = out / run.name
     summary = read_summary(path)
-    if summary is None or read_config(path) != run.scenario.to_dict():
+    if summary is None or not _same_config(path, run.scenario):
         return None
     if retry_failed and summary.get("status") != "solved":
         return None
     return Outcome(run, path, summary, skipped=True)
+
+
+def _same_config(run_dir: Path, scenario: Scenario) -> bool:
+    """True when the run directory's ``config.yaml`` resolves to ``scenario``.
+
+    Compared as mappings first, then as parsed scenarios, so that a run written before a change
+    in how ``config.yaml`` is written (``box: null`` was) still counts as complete.
+    """
+    config = read_config(run_dir)
+    if config is None:
+        return False
+    if config == scenario.to_dict():
+        return True
+    try:
+        return parse_scenario(config) == scenario
+    except ScenarioError:
+        return False
 
 
 class _Collector:
@@ -385,8 +427,8 @@ def write_summary_csv(runs: Sequence[BatchRun], out: Path) -> Path:
         summary = read_summary(out / run.name)
         if summary is not None:
             writer.writerow(_row(run, summary))
-    target = out / "summary.csv"
-    partial = out / f".summary.csv.tmp-{os.getpid()}"
+    target = out / SUMMARY_CSV
+    partial = out / f".{SUMMARY_CSV}.tmp-{os.getpid()}"
     partial.write_text(buffer.getvalue())
     partial.replace(target)
     return target

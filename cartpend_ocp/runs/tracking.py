@@ -238,11 +238,16 @@ def track_run(run_dir: Path, options: TrackOptions) -> dict[str, Any]:
     stage = stage_dir(run_dir, FOLDER)
     try:
         write_tracking(stage, tracked, summary, options.plots)
-        commit(stage, run_dir / FOLDER)
+        commit(stage, run_dir / FOLDER, ours=is_tracking_dir)
     except BaseException:
         discard(stage)
         raise
     return summary
+
+
+def is_tracking_dir(path: Path) -> bool:
+    """True for a ``tracking/`` folder this command wrote: ``gains.csv`` and ``summary.json``."""
+    return path.is_dir() and (path / "gains.csv").is_file() and (path / "summary.json").is_file()
 
 
 def _track(
