@@ -124,3 +124,12 @@ def _compile(code: str, library: Path) -> None:
         command = [compiler(), *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"]
         subprocess.run(command, check=True, capture_output=True)
         partial.replace(library)
+
+
+def index_key(structure: object) -> str:
+    """The hash naming an index entry for ``structure`` of any room (its ``repr`` hashed).
+
+    With CasADi's version, the compiler flags and the package's sources, as the planner's
+    own entries (other rooms keep their compiled functions in the same cache).
+    """
+    return _index_key(structure)

@@ -22,9 +22,10 @@ BELOW = {
     "nlp": {"physics", "scenario"},
     "check": {"physics", "scenario"},
     "solve": {"physics", "scenario", "seed", "nlp", "check"},
-    "viz": {"physics", "scenario", "seed", "check", "solve"},
-    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "viz"},
-    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "viz", "runs"},
+    "identify": {"physics", "scenario", "nlp", "check"},
+    "viz": {"physics", "scenario", "seed", "check", "solve", "identify"},
+    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "identify", "viz"},
+    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "identify", "viz", "runs"},
 }
 """Each room and the rooms it may import (the rest of its own room aside)."""
 

@@ -1,0 +1,59 @@
+"""Calibration: with the plant equal to the estimator's model, the 95 % intervals cover.
+
+50 random logs of 5 s (random true parameters around the rig's, random multisine phases,
+gaussian noise, no quantisation; the plant's smoothing the estimator's 0.01). The coverage of
+each parameter's interval is a binomial count: with a true rate of 95 % it lies in [43, 50] of
+50 with probability 0.99, so that is the per-parameter bound; pooled over the five parameters
+(250 intervals) it lies in [90 %, 99 %] with probability 0.999.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from identification_support import multisine_force
+
+from cartpend_ocp.identify.api import IdentifySettings, identify
+from cartpend_ocp.identify.discrete import PARAMETERS, parameter_vector
+from cartpend_ocp.identify.estimate import ProblemCache
+from cartpend_ocp.identify.rig import IDEAL_SENSORS, Rig, hidden_model, run_rig, sample_times
+from cartpend_ocp.physics.model import Friction
+
+LOGS, DURATION, SMOOTHING = 50, 5.0, 0.01
+
+
+def _random_plant(nominal, rng):
+    plant = hidden_model(nominal, SMOOTHING)
+    f = plant.friction
+    return plant.with_(
+        cart_mass=plant.cart_mass * rng.uniform(0.9, 1.1),
+        friction=Friction(
+            cart_viscous=f.cart_viscous * rng.uniform(0.7, 1.3),
+            cart_coulomb=f.cart_coulomb * rng.uniform(0.7, 1.3),
+            pendulum_viscous=f.pendulum_viscous * rng.uniform(0.7, 1.3),
+            pendulum_coulomb=f.pendulum_coulomb * rng.uniform(0.7, 1.3),
+            smoothing=SMOOTHING,
+        ),
+    )
+
+
+@pytest.mark.slow
+def test_the_95_percent_intervals_cover_the_truth(default_scenario):
+    nominal = default_scenario.model.to_model()
+    settings = IdentifySettings(smoothing=SMOOTHING, allow_off_rail=True, smoothing_check=False)
+    cache, t = ProblemCache(), sample_times(DURATION)
+    inside = []
+    for i in range(LOGS):
+        rng = np.random.default_rng(1000 + i)
+        plant = _random_plant(nominal, rng)
+        force = multisine_force(t, 2.5, seed=1000 + i, top=5.8)
+        run = run_rig(Rig(plant, IDEAL_SENSORS), t, force, [0.0, np.pi, 0.0, 0.0], seed=i)
+        result = identify(run.log, default_scenario, settings, cache)
+        assert result.status == "identified", result.message
+        truth = parameter_vector(plant)
+        inside.append(
+            [e.ci95[0] <= truth[PARAMETERS.index(e.name)] <= e.ci95[1] for e in result.estimates]
+        )
+    coverage = np.mean(inside, axis=0)
+    assert np.all(coverage >= 43 / 50), dict(zip(settings.estimate, coverage, strict=True))
+    assert 0.90 <= np.mean(inside) <= 0.99
