@@ -7,6 +7,9 @@ import numpy as np
 from cartpend_ocp.identify.rig import Rig, RigRun, Sensors, hidden_model, run_rig, sample_times
 from cartpend_ocp.physics.model import CartPendulum
 
+DESIGNED = ("cart_mass", "friction.cart_viscous", "friction.cart_coulomb")
+"""The parameters the tests' short excitation design is made for."""
+
 
 def multisine_force(t: np.ndarray, rms: float, seed: int, top: float = 6.0) -> np.ndarray:
     """A random-phase multisine (harmonics of 0.2 Hz up to ``top`` Hz) of ``rms`` [N]."""

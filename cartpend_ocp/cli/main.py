@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.cli import commands as commands_
+from cartpend_ocp.cli import identification as identification_
 from cartpend_ocp.cli.commands import BAD_INPUT, INTERNAL_ERROR, INTERRUPTED, PROG, BadInputError
 from cartpend_ocp.runs.plan import BATCH_WARM_STARTS, CHAIN_LENGTH
 
@@ -90,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
     for add in (_add_solve, _add_analytic, _add_batch, _add_plot, _add_animate, _add_portrait):
         add(commands)
+    _add_identify(commands)
+    _add_excite(commands)
     return parser
 
 
@@ -240,6 +243,33 @@ def _add_portrait(commands: Subparsers) -> None:
         help="overlay this run's trajectories (repeatable)",
     )
     sub.add_argument("--out", type=Path, metavar="PATH", help="PNG (default <name>-portrait.png)")
+
+
+def _add_identify(commands: Subparsers) -> None:
+    sub = _command(
+        commands,
+        "identify",
+        "Estimate the cart mass and the frictions (or the parameters of --estimate) from a "
+        "rig log t,x,theta,F, with their uncertainty, and write OUT/<log stem>/: "
+        "identified.yaml (the scenario with the estimates), identification.json, plots/. "
+        "Exit 0 identified, 1 not (the directory says why), 2 bad input.",
+        identification_.IDENTIFY_EXAMPLES,
+        identification_.identify_command,
+    )
+    identification_.add_identify(sub)
+
+
+def _add_excite(commands: Subparsers) -> None:
+    sub = _command(
+        commands,
+        "excite",
+        "Design a force profile t,F for the rig that makes the parameters identifiable, on "
+        "the rail and within the force limit, and write OUT/<name>-excitation/ with the "
+        "standard deviations predicted for it and for a plain multisine of the same power.",
+        identification_.EXCITE_EXAMPLES,
+        identification_.excite_command,
+    )
+    identification_.add_excite(sub)
 
 
 def _add_out(sub: argparse.ArgumentParser) -> None:

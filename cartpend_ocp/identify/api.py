@@ -21,6 +21,7 @@ from cartpend_ocp.identify.discrete import (
     PARAMETERS,
     SEED_ESTIMATED,
     UNITS,
+    estimate_problem,
     parameter_vector,
     trajectory_jacobians,
 )
@@ -84,13 +85,9 @@ class IdentifySettings:
     smoothing_check: bool = True
 
     def __post_init__(self) -> None:
-        unknown = [name for name in self.estimate if name not in PARAMETERS]
-        if unknown:
-            raise ValueError(
-                f"estimate: unknown parameter {unknown[0]!r} (one of {', '.join(PARAMETERS)})"
-            )
-        if len(set(self.estimate)) != len(self.estimate) or not self.estimate:
-            raise ValueError("estimate: name each parameter once, at least one")
+        problem = estimate_problem(self.estimate)
+        if problem:
+            raise ValueError(problem)
         if self.hessian not in ("auto", "gauss-newton", "exact"):
             raise ValueError(f"hessian: must be auto, gauss-newton or exact, got {self.hessian!r}")
         if self.smoothing is not None and not self.smoothing > 0:

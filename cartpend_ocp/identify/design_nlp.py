@@ -199,11 +199,11 @@ class DesignNLP:
         w, p = ca.veccat(pieces, *nodes), ca.MX.sym("p", self.inputs.size)
         f, grad = information_functions(structure, settings.jit)
         value, gradient = grad(pieces, p)
-        others = ca.MX(w.numel() - n_u, 1)
+        others = ca.MX.zeros(w.numel() - n_u, 1)  # dense: Ipopt reads a dense gradient
         options = {
             "print_time": False,
-            "no_nlp_grad": True,
-            "calc_lam_p": False,
+            "no_nlp_grad": settings.jit,
+            "calc_lam_p": not settings.jit,
             "grad_f": ca.Function(
                 "nlp_grad_f",
                 [w, p],

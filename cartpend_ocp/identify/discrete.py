@@ -39,6 +39,18 @@ SEED_ESTIMATED: tuple[str, ...] = (
     "friction.pendulum_coulomb",
 )
 """The parameters the seed marks as estimated (Table 1.1 '*'): the default set."""
+
+
+def estimate_problem(names: tuple[str, ...]) -> str | None:
+    """Why ``names`` cannot be a set of parameters to estimate (one line), or None."""
+    unknown = [name for name in names if name not in PARAMETERS]
+    if unknown:
+        return f"estimate: unknown parameter {unknown[0]!r} (one of {', '.join(PARAMETERS)})"
+    if len(set(names)) != len(names) or not names:
+        return "estimate: name each parameter once, at least one"
+    return None
+
+
 MEASURED = (0, 1)
 """Indices of the measured states: the cart position x and the angle theta."""
 

@@ -30,7 +30,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cartpend_ocp.identify.design_nlp import TYPICAL, DesignNLP, varied
-from cartpend_ocp.identify.discrete import SEED_ESTIMATED, parameter_vector, simulate_samples
+from cartpend_ocp.identify.discrete import (
+    SEED_ESTIMATED,
+    estimate_problem,
+    parameter_vector,
+    simulate_samples,
+)
 from cartpend_ocp.identify.information import Prediction, multisine, predict
 from cartpend_ocp.physics.model import CartPendulum, Friction
 
@@ -46,7 +51,7 @@ class ExcitationSettings:
     ----------
     duration : length of the profile [s].
     rate : sample rate of the log it is for [Hz].
-    hold : length of each constant-force piece [s].
+    hold : length of each constant-force piece [s], a whole number of ``info_step``.
     info_step : step of the design's prediction grid [s] (RK4, two substeps).
     rail_margin : distance kept from the rail's ends [m].
     max_swing : largest ``|theta - pi|`` [rad].
@@ -60,13 +65,14 @@ class ExcitationSettings:
     max_iter : Ipopt iterations.
     smoothing : Coulomb smoothing of the design model [m/s or rad/s] (smooth sensitivities).
     fill_unknown_friction : design with typical values where the prior's friction is 0.
-    jit : compile the information's gradient to C (about 8 s, then 10x faster iterations).
+    jit : compile the information and its gradient to C (once per machine and structure,
+        cached on disk; :mod:`~cartpend_ocp.identify.compiled`).
     print_level : Ipopt's output level.
     """
 
     duration: float = 20.0
     rate: float = 200.0
-    hold: float = 0.05
+    hold: float = 0.1
     info_step: float = 0.02
     rail_margin: float = 0.1
     max_swing: float = 1.2
@@ -80,6 +86,30 @@ class ExcitationSettings:
     fill_unknown_friction: bool = True
     jit: bool = False
     print_level: int = 0
+
+    def __post_init__(self) -> None:
+        problems = [
+            f"{name}: must be > 0, got {value:g}"
+            for name, value in (
+                ("duration", self.duration),
+                ("rate", self.rate),
+                ("hold", self.hold),
+                ("info_step", self.info_step),
+                ("rms_force", 1.0 if self.rms_force is None else self.rms_force),
+                ("max_iter", self.max_iter),
+            )
+            if not value > 0
+        ]
+        if not problems and abs(self.hold / self.info_step - self.steps_per_piece) > 1e-6:
+            problems.append(f"hold: must be a multiple of {self.info_step:g} s, got {self.hold:g}")
+        if not problems and self.pieces < 2:
+            problems.append(f"duration: must hold at least two pieces of {self.hold:g} s")
+        if not 0 < self.force_fraction <= 1:
+            problems.append(f"force_fraction: must lie in (0, 1], got {self.force_fraction:g}")
+        if estimate_problem(self.estimate):
+            problems.append(estimate_problem(self.estimate))
+        if problems:
+            raise ValueError("\n".join(problems))
 
     @property
     def steps_per_piece(self) -> int:
@@ -106,7 +136,8 @@ class Excitation:
     rail_margins : least distance of the cart to the rail's ends [m] under the design, per
         plant variation (negative: off the rail).
     reference_rail_margins : the same under the reference.
-    status : Ipopt's return status of the design NLP.
+    solver_status : Ipopt's return status of the design NLP (it usually stops at its
+        iteration cap: the profile is then its last iterate, repaired).
     iterations : Ipopt iterations.
     shrink : the factor the NLP's profile was scaled by to keep every variation half the
         margin inside the rail when simulated at the log's rate (1: not scaled; the profile
@@ -122,11 +153,19 @@ class Excitation:
     reference: Prediction
     rail_margins: tuple[float, ...]
     reference_rail_margins: tuple[float, ...]
-    status: str
+    solver_status: str
     iterations: int
     shrink: float
     seconds: float
     prior: CartPendulum = field(repr=False)
+    start: np.ndarray = field(default_factory=lambda: np.zeros(4), repr=False)
+
+    @property
+    def status(self) -> str:
+        """``designed`` (a finite profile on the rail for every variation) or ``failed``."""
+        finite = bool(np.all(np.isfinite(self.force)) and np.all(np.isfinite(self.design.std)))
+        on_rail = min(self.rail_margins) >= 0.0
+        return "designed" if finite and on_rail and self.shrink > 0 else "failed"
 
     @property
     def std_ratio(self) -> np.ndarray:
@@ -139,19 +178,25 @@ class Excitation:
         return float(np.sqrt(np.mean(self.force[:-1] ** 2)))
 
     def to_csv(self) -> str:
-        """The ``t,F`` profile for the rig."""
-        rows = "".join(f"{a:.6f},{b:.6g}\n" for a, b in zip(self.t, self.force, strict=True))
-        return "t,F\n" + rows
+        """The ``t,F`` profile for the rig (``F`` held on ``[t_k, t_k+1)``)."""
+        return profile_csv(self.t, self.force)
+
+    def reference_csv(self) -> str:
+        """The reference multisine as ``t,F``."""
+        return profile_csv(self.t, self.reference_force)
 
     def to_json(self) -> dict:
         """A summary: predicted stds of both profiles, their ratio, margins, forces."""
         names = self.design.names
         return {
             "status": self.status,
+            "solver_status": self.solver_status,
             "iterations": self.iterations,
             "shrink": self.shrink,
             "seconds": self.seconds,
             "duration": float(self.t[-1] - self.t[0]),
+            "samples": int(self.t.size),
+            "start": {"x": float(self.start[0]), "theta": float(self.start[1])},
             "rms_force": self.rms_force,
             "max_abs_force": float(np.max(np.abs(self.force))),
             "reference_rms_force": float(np.sqrt(np.mean(self.reference_force[:-1] ** 2))),
@@ -161,6 +206,12 @@ class Excitation:
             "multisine_std": dict(zip(names, self.reference.std.tolist(), strict=True)),
             "std_ratio": dict(zip(names, self.std_ratio.tolist(), strict=True)),
         }
+
+
+def profile_csv(t: np.ndarray, force: np.ndarray) -> str:
+    """``t,F`` text of a force profile: times (K,) [s] to the microsecond, forces (K,) [N]."""
+    rows = "".join(f"{a:.6f},{b:.6g}\n" for a, b in zip(t, force, strict=True))
+    return "t,F\n" + rows
 
 
 def design_excitation(
@@ -213,11 +264,12 @@ def design_excitation(
         reference_rail_margins=tuple(
             _rail_margin(m, t, reference_force, s0, rail) for m in variations
         ),
-        status=status,
+        solver_status=status,
         iterations=iterations,
         shrink=shrink,
         seconds=time.perf_counter() - started,
         prior=prior,
+        start=s0,
     )
 
 

@@ -21,6 +21,9 @@ SAMPLES_PER_UNKNOWN = 10
 initial states)."""
 MAX_PROBLEMS = 10
 """Problems listed one by one; beyond them a count."""
+MAX_LOG_BYTES = 16 * 2**20
+"""The largest log file read [bytes]: 16 MiB, about 400,000 samples of four columns (over half
+an hour at 200 Hz); a larger file is refused before it is parsed."""
 
 
 class LogError(ValueError):
@@ -109,16 +112,32 @@ class RigLog:
         return buf.getvalue()
 
 
-def read_log(path: str | Path) -> RigLog:
-    """Read a log file; raises :class:`LogError` naming the file and the line of each problem."""
+def read_log(path: str | Path, max_bytes: int | None = None) -> RigLog:
+    """Read a log file; raises :class:`LogError` naming the file and the line of each problem.
+
+    A file larger than ``max_bytes`` (default :data:`MAX_LOG_BYTES`) is refused before
+    anything is parsed (at most that many bytes and one more are read, so a device or a pipe
+    without end is refused too).
+    """
     path = Path(path)
+    max_bytes = MAX_LOG_BYTES if max_bytes is None else max_bytes
     try:
-        text = path.read_text()
+        with path.open("rb") as file:
+            data = file.read(max_bytes + 1)
     except FileNotFoundError:
         raise LogError([f"{path}: no such file"]) from None
-    except (OSError, UnicodeDecodeError) as err:
-        reason = getattr(err, "strerror", None) or "not a text file"
-        raise LogError([f"{path}: cannot be read ({reason})"]) from None
+    except IsADirectoryError:
+        raise LogError([f"{path}: is a folder, not a log file"]) from None
+    except OSError as err:
+        raise LogError([f"{path}: cannot be read ({err.strerror or err})"]) from None
+    if len(data) > max_bytes:
+        raise LogError(
+            [f"{path}: larger than {max_bytes / 2**20:g} MiB, the most a log may have (split it)"]
+        )
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise LogError([f"{path}: cannot be read (not a UTF-8 text file)"]) from None
     return parse_log(text, source=str(path))
 
 
@@ -131,7 +150,7 @@ def parse_log(text: str, source: str = "<log>") -> RigLog:
         A missing column (line 1), a row with the wrong number of fields, text, NaN or
         infinity in a used column, times that do not increase strictly, no data.
     """
-    lines = text.splitlines()
+    lines = text.removeprefix("\ufeff").splitlines()
     columns = _header_columns(lines[0] if lines else "", source)
     problems: list[str] = []
     rows, numbers = [], []

@@ -138,8 +138,8 @@ def plot_excitation(excitation: Excitation, path: str | Path | None = None) -> F
             for n, r in zip(excitation.design.names, excitation.std_ratio, strict=True)
         )
         figure.suptitle(
-            f"excitation design: {excitation.rms_force:.2f} N rms; predicted std over the "
-            f"multisine's: {ratios}",
+            f"excitation design, {excitation.rms_force:.2f} N rms; predicted std, design over "
+            f"multisine: {ratios}",
             fontsize=9,
         )
         return save(figure, path)

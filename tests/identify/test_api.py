@@ -1,4 +1,5 @@
-"""identify(): a synthetic rig identified end to end, its JSON body, the identified scenario."""
+"""identify(): a synthetic rig identified end to end against the targets, its JSON body, the
+identified scenario, the refusals and the warnings."""
 
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ from identification_support import synthetic_run
 
 from cartpend_ocp.identify.api import IdentifySettings, identify
 from cartpend_ocp.identify.discrete import PARAMETERS, parameter_vector
-from cartpend_ocp.identify.estimate import ProblemCache
 from cartpend_ocp.identify.log import LogError, RigLog
 from cartpend_ocp.identify.result import identified_scenario, identified_yaml
 from cartpend_ocp.identify.rig import IDEAL_SENSORS, Rig, hidden_model, run_rig
@@ -24,18 +24,6 @@ TARGETS = {
     "friction.pendulum_viscous": 0.30,
     "friction.pendulum_coulomb": 0.40,
 }
-
-
-@pytest.fixture(scope="module")
-def cache() -> ProblemCache:
-    return ProblemCache()
-
-
-@pytest.fixture(scope="module")
-def identified(default_scenario, cache):
-    """A 10 s log of the near-sign plant with quantised encoders, identified."""
-    run = synthetic_run(default_scenario.model.to_model(), 10.0, seed=3, rms=2.0)
-    return run, identify(run.log, default_scenario, cache=cache)
 
 
 def test_the_estimates_meet_the_targets(identified, default_scenario):
@@ -139,3 +127,18 @@ def test_bad_logs_are_refused_before_fitting(default_scenario):
 def test_bad_settings_are_refused_in_one_line(changes, message):
     with pytest.raises(ValueError, match=message):
         IdentifySettings(**changes)
+
+
+def test_the_smoothing_bias_is_reported_and_ci95_total_covers_it(identified, default_scenario):
+    """Against a near-sign plant the smoothed model's bias exceeds the statistical spread: the
+    statistical intervals miss the truth, the warning says so, ci95_total (the smoothing
+    check's shift added) covers it."""
+    _, result = identified
+    plant = hidden_model(default_scenario.model.to_model())
+    truth = dict(zip(PARAMETERS, parameter_vector(plant), strict=True))
+    assert any(w.startswith("smoothed-friction model error") for w in result.warnings)
+    missed = [e.name for e in result.estimates if not e.ci95[0] <= truth[e.name] <= e.ci95[1]]
+    assert missed
+    for e in result.estimates:
+        low, high = e.to_dict()["ci95_total"]
+        assert low <= truth[e.name] <= high, e.name

@@ -1,25 +1,24 @@
 """Calibration: with the plant equal to the estimator's model, the 95 % intervals cover.
 
-50 random logs of 5 s (random true parameters around the rig's, random multisine phases,
-gaussian noise, no quantisation; the plant's smoothing the estimator's 0.01). The coverage of
-each parameter's interval is a binomial count: with a true rate of 95 % it lies in [43, 50] of
-50 with probability 0.99, so that is the per-parameter bound; pooled over the five parameters
-(250 intervals) it lies in [90 %, 99 %] with probability 0.999.
+50 random logs of 2 s at 200 Hz (random true parameters around the rig's, random multisine
+phases, gaussian noise, no quantisation; the plant's smoothing the estimator's 0.01), each
+fitted whole. Each parameter's coverage is a binomial count: with a true rate of 95 % it is
+below 43 of 50 with probability 0.003, so 43 is the per-parameter bound; pooled over the five
+parameters (250 intervals) it lies in [90 %, 99 %] with probability 0.999. (Measured over 200
+such logs: 93-96 % per parameter, 94.3 % pooled; over 200 logs of 5 s, 95.9 % pooled.)
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from identification_support import multisine_force
 
 from cartpend_ocp.identify.api import IdentifySettings, identify
 from cartpend_ocp.identify.discrete import PARAMETERS, parameter_vector
-from cartpend_ocp.identify.estimate import ProblemCache
 from cartpend_ocp.identify.rig import IDEAL_SENSORS, Rig, hidden_model, run_rig, sample_times
 from cartpend_ocp.physics.model import Friction
 
-LOGS, DURATION, SMOOTHING = 50, 5.0, 0.01
+LOGS, DURATION, SMOOTHING = 50, 2.0, 0.01
 
 
 def _random_plant(nominal, rng):
@@ -37,11 +36,12 @@ def _random_plant(nominal, rng):
     )
 
 
-@pytest.mark.slow
-def test_the_95_percent_intervals_cover_the_truth(default_scenario):
+def test_the_95_percent_intervals_cover_the_truth(default_scenario, cache):
     nominal = default_scenario.model.to_model()
-    settings = IdentifySettings(smoothing=SMOOTHING, allow_off_rail=True, smoothing_check=False)
-    cache, t = ProblemCache(), sample_times(DURATION)
+    settings = IdentifySettings(
+        smoothing=SMOOTHING, validate_fraction=0.0, allow_off_rail=True, smoothing_check=False
+    )
+    t = sample_times(DURATION)
     inside = []
     for i in range(LOGS):
         rng = np.random.default_rng(1000 + i)

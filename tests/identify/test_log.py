@@ -116,3 +116,23 @@ def test_a_cart_off_the_rail_is_reported_not_fitted():
     assert line.startswith(f"run.csv: line {first_off + 2}: x = ")
     assert "off the rail [-0.5, 0.5]" in line and "up to 100.0 mm" in line
     check_log(_log(200, x=x), n_estimated=1, rail=(-0.5, 0.5), allow_off_rail=True)
+
+
+def test_a_file_above_the_size_limit_is_refused_before_parsing(tmp_path):
+    path = tmp_path / "big.csv"
+    path.write_text(GOOD)
+    with pytest.raises(LogError, match=r"big.csv: larger than .* MiB, the most a log may have"):
+        read_log(path, max_bytes=len(GOOD) - 1)
+    assert read_log(path, max_bytes=len(GOOD)).samples == 3
+
+
+def test_a_folder_and_a_binary_file_are_refused(tmp_path):
+    with pytest.raises(LogError, match="is a folder, not a log file"):
+        read_log(tmp_path)
+    (tmp_path / "bin.csv").write_bytes(b"t,x,theta,F\n\xff\xfe\n")
+    with pytest.raises(LogError, match="not a UTF-8 text file"):
+        read_log(tmp_path / "bin.csv")
+
+
+def test_a_byte_order_mark_before_the_header_is_skipped():
+    assert parse_log("\ufeff" + GOOD).samples == 3
