@@ -15,14 +15,18 @@ SMALL = {
         'SCENARIO = "obstacle_course.yaml"\nINTERVALS = 40\n'
         'SWEEP_SCENARIO = "no_obstacles.yaml"\nSWEEP_WEIGHTS = [0.5, 2.0]\n'
     ),
+    "06_identification.ipynb": (
+        'SCENARIO = "obstacle_course.yaml"\nDURATION = 6.0\nDESIGN_ITERATIONS = 20\n'
+        'REPLAN = "no_obstacles.yaml"\nSEED = 0\n'
+    ),
 }
 """Replacement ``parameters`` cells: fewer intervals and sweep points than a person would use."""
 SECONDS = 60
 """Most a notebook may take at the small settings (generous on a loaded 2-core machine)."""
 
 
-def test_there_are_three_notebooks():
-    assert len(NOTEBOOKS) == 3
+def test_there_are_four_notebooks():
+    assert len(NOTEBOOKS) == 4
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
