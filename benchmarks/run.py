@@ -9,7 +9,9 @@ it, and reusing it with each run warm-started from its neighbour in the sweep,
 per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), what
 drawing each run's pictures adds to a batch, the machine's own ceiling for two workers, and
 the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
-Writes ``results.json`` and ``results.md`` (default: beside this file).
+Writes ``results.json`` and ``results.md`` (default: beside this file). ``--suite identify``
+runs the identification's benchmark alone (``identify_suite.py``) into ``identify.json`` and
+``identify.md``.
 """
 
 from __future__ import annotations
@@ -60,8 +62,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a smaller plan (about a minute)")
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
+    parser.add_argument(
+        "--suite",
+        choices=("identify",),
+        help="run this suite alone and write <suite>.json and <suite>.md (results.* untouched)",
+    )
     args = parser.parse_args(argv)
     mode = "quick" if args.quick else "full"
+    if args.suite:
+        return run_suite(args.suite, mode, args.out)
     results = run_plan(mode, PLANS[mode])
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
@@ -69,6 +78,24 @@ def main(argv: list[str] | None = None) -> int:
 
     (args.out / "results.md").write_text(markdown(results))
     print(f"wrote {args.out / 'results.md'} and results.json in {results['seconds']:.0f} s")
+    return 0
+
+
+def run_suite(name: str, mode: str, out: Path) -> int:
+    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out``."""
+    import identify_suite
+
+    begin = time.perf_counter()
+    result = {"mode": mode, "machine": _machine(), name: identify_suite.identification(mode)}
+    result["seconds"] = time.perf_counter() - begin
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1, default=float) + "\n")
+    load = ", ".join(f"{x:.2f}" for x in result["machine"]["load_average"])
+    head = (
+        f"# cartpend_ocp {name} benchmark ({mode} mode, {result['seconds']:.0f} s, load {load})\n\n"
+    )
+    (out / f"{name}.md").write_text(head + identify_suite.markdown(result[name]))
+    print(f"wrote {out / name}.md and {name}.json in {result['seconds']:.0f} s")
     return 0
 
 

@@ -66,8 +66,8 @@ class IdentifySettings:
     validate_fraction : share of the log held back for validation, in [0, 1).
     max_iter : Ipopt iterations per pass.
     allow_off_rail : fit a log whose cart leaves the rail (warned) instead of refusing it.
-    jit : compile the interval functions to C (once per machine, cached on disk; about 20 s
-        the first time, 3-6x faster evaluations after); ignored without a C compiler.
+    jit : compile the interval functions to C (once per machine and estimated set, cached on
+        disk: :mod:`~cartpend_ocp.identify.compiled`); ignored without a C compiler.
     smoothing_check : fit again with the friction smoothing tripled and report how far each
         estimate moves: the model error of smoothing a near-sign() Coulomb friction, which the
         statistical intervals do not cover.

@@ -81,7 +81,7 @@ class ExcitationSettings:
     estimate: tuple[str, ...] = SEED_ESTIMATED
     variations: tuple[tuple[float, float], ...] = ((1.0, 1.0), (0.85, 0.5), (1.15, 1.5))
     band: tuple[float, float] = (0.3, 5.0)
-    max_iter: int = 300
+    max_iter: int = 200
     smoothing: float = 0.01
     fill_unknown_friction: bool = True
     jit: bool = False
@@ -227,7 +227,7 @@ def design_excitation(
     value of the rig's kind (:func:`with_typical_friction`) unless
     ``settings.fill_unknown_friction`` is off: designed on a frictionless cart, a profile is
     scaled down to what a free mass can take on the rail, which does not move the real cart
-    (measured: 0.09 N rms, 5 mm of travel).
+    (a few millimetres of travel).
 
     The power: ``settings.rms_force``, or else the largest root-mean-square force of the plain
     multisine that keeps every plant variation half the margin inside the rail; the design is
