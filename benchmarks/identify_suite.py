@@ -111,7 +111,7 @@ def accuracy(scenario, t, force, start, profile: str, logs: int, jit: bool) -> d
     plant = hidden_model(scenario.model.to_model(), 1e-4)
     truth = dict(zip(PARAMETERS, parameter_vector(plant), strict=True))
     settings, cache = IdentifySettings(jit=jit), ProblemCache()
-    errors, inside, inside_total, wall, cpu, statuses = [], [], [], [], [], []
+    errors, z, inside, inside_total, wall, cpu, statuses = [], [], [], [], [], [], []
     for seed in range(logs):
         rng = np.random.default_rng(500 + seed)
         sensors = Sensors(
@@ -124,6 +124,7 @@ def accuracy(scenario, t, force, start, profile: str, logs: int, jit: bool) -> d
         cpu.append(time.process_time() - began_cpu)
         statuses.append(result.status)
         errors.append([e.value / truth[e.name] - 1 for e in result.estimates])
+        z.append([abs(e.value - truth[e.name]) / e.std for e in result.estimates])
         inside.append([e.ci95[0] <= truth[e.name] <= e.ci95[1] for e in result.estimates])
         total = [e.to_dict()["ci95_total"] for e in result.estimates]
         inside_total.append(
@@ -137,6 +138,7 @@ def accuracy(scenario, t, force, start, profile: str, logs: int, jit: bool) -> d
         "identified": statuses.count("identified"),
         "max_error": dict(zip(SEED_ESTIMATED, worst.tolist(), strict=True)),
         "targets_met": bool(np.all(worst <= np.array(list(TARGETS.values())))),
+        "median_abs_z": dict(zip(SEED_ESTIMATED, np.median(z, axis=0).tolist(), strict=True)),
         "ci95_coverage": float(np.mean(inside)),
         "ci95_total_coverage": float(np.mean(inside_total)),
         "wall_seconds": _spread(wall),
@@ -248,14 +250,16 @@ def markdown(result: dict[str, Any]) -> str:
         "## Accuracy and time on 20 s logs of the near-sign rig",
         "",
         "| profile | compiled | logs | identified | largest error (M, b_cv, b_cc, b_pv, b_pc) "
-        "| targets | ci95 / ci95_total cover | wall s median (max) | CPU s median (max) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| targets | median error / std | ci95 / ci95_total cover | wall s median (max) "
+        "| CPU s median (max) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for row in result["accuracy"]:
         errors = ", ".join(f"{100 * e:.2f} %" for e in row["max_error"].values())
         lines.append(
             f"| {row['profile']} | {'yes' if row['jit'] else 'no'} | {row['logs']} "
             f"| {row['identified']} | {errors} | {'met' if row['targets_met'] else 'NOT met'} "
+            f"| {', '.join(f'{v:.0f}' for v in row['median_abs_z'].values())} "
             f"| {100 * row['ci95_coverage']:.0f} % / {100 * row['ci95_total_coverage']:.0f} % "
             f"| {row['wall_seconds']['median']:.1f} ({row['wall_seconds']['max']:.1f}) "
             f"| {row['cpu_seconds']['median']:.1f} ({row['cpu_seconds']['max']:.1f}) |"

@@ -18,6 +18,8 @@ from cartpend_ocp.scenario.loading import parse_scenario
 from cartpend_ocp.scenario.schema import Scenario
 
 Status = Literal["identified", "failed"]
+IDENTIFIED_SUFFIX = "-identified"
+"""Appended to the name of an identified scenario."""
 
 
 @dataclass(frozen=True)
@@ -193,10 +195,12 @@ def _part_json(part: PartFit, noise: np.ndarray) -> dict[str, Any]:
 def identified_scenario(scenario: Scenario, result: IdentificationResult) -> Scenario:
     """The scenario with the estimates in ``model`` (validated, solvable as it is).
 
-    The planner's friction smoothing is kept: the estimates are physical coefficients, the
-    smoothing a property of the planner's transcription.
+    Its name gains ``-identified`` (a plan of it does not overwrite the nominal one's run
+    directory). The planner's friction smoothing is kept: the estimates are physical
+    coefficients, the smoothing a property of the planner's transcription.
     """
     data = scenario.to_dict()
+    data["name"] = f"{scenario.name}{IDENTIFIED_SUFFIX}"
     for estimate in result.estimates:
         section = data["model"]
         *parents, key = estimate.name.split(".")

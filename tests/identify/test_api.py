@@ -67,6 +67,7 @@ def test_the_identified_scenario_is_valid_and_keeps_the_planner_smoothing(
 ):
     _, result = identified
     scenario = identified_scenario(default_scenario, result)
+    assert scenario.name == f"{default_scenario.name}-identified"
     assert scenario.model.cart_mass == pytest.approx(result.estimate("cart_mass").value)
     coulomb = result.estimate("friction.cart_coulomb").value
     assert scenario.model.friction.cart_coulomb == pytest.approx(coulomb)
