@@ -10,6 +10,7 @@ log's line number where there is one), write their directory
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,6 @@ from cartpend_ocp.cli.commands import (
     NOT_VERIFIED,
     SOLVED,
     BadInputError,
-    check_free,
     check_out,
     print_json,
     read_scenario,
@@ -163,7 +163,7 @@ def identify_command(args: argparse.Namespace) -> int:
     from cartpend_ocp.identify.api import IdentifySettings
     from cartpend_ocp.identify.discrete import SEED_ESTIMATED
     from cartpend_ocp.identify.log import LogError, check_log, read_log
-    from cartpend_ocp.runs.identification import identify_into
+    from cartpend_ocp.runs.identification import identify_into, is_identification_dir
 
     scenario = read_scenario(args.scenario)
     changes = {"estimate": tuple(args.estimate or SEED_ESTIMATED)}
@@ -189,7 +189,8 @@ def identify_command(args: argparse.Namespace) -> int:
         raise BadInputError(err.problems) from None
     check_out(args.out)
     name = safe_name(args.log.stem)
-    path, body = _write(identify_into, (log, scenario, settings), args, name)
+    inputs = (log, scenario, settings)
+    path, body = _write(identify_into, inputs, args, name, is_identification_dir)
     if args.json:
         print_json({"identification_dir": str(path.resolve()), **body})
     else:
@@ -211,16 +212,36 @@ def _as_option(line: str) -> str:
     return f"{OPTIONS.get(field, field)}:{reason}"
 
 
-def _write(produce: Any, inputs: tuple, args: argparse.Namespace, name: str) -> tuple[Path, dict]:
-    """``produce(*inputs, out, name, ...)`` with the command's output options."""
+def _write(
+    produce: Any, inputs: tuple, args: argparse.Namespace, name: str, ours: Callable
+) -> tuple[Path, dict]:
+    """``produce(*inputs, out, name, ...)`` with the command's output options.
+
+    ``ours`` recognises a directory of this command: anything else at ``OUT/name`` is never
+    replaced, and without ``--overwrite`` neither is one of ours.
+    """
     target = args.out / name
-    if not args.overwrite:
-        check_free(target)
+    _check_place(target, args.overwrite, ours)
     try:
         return produce(*inputs, args.out, name, plots=not args.no_plots, overwrite=args.overwrite)
-    except FileExistsError:
-        check_free(target)
+    except FileExistsError:  # appeared meanwhile
+        _check_place(target, False, ours)
         raise
+
+
+def _check_place(target: Path, overwrite: bool, ours: Callable) -> None:
+    """Refuse ``target`` when something not ``ours`` is there, or, without ``overwrite``, ours."""
+    if not (target.exists() or target.is_symlink()):
+        return
+    if target.is_symlink() or not ours(target):
+        raise BadInputError(
+            [
+                f"{target}: exists and is not a directory this command wrote; it is never "
+                "replaced: move it away or write elsewhere (--out)"
+            ]
+        )
+    if not overwrite:
+        raise BadInputError([f"{target}: exists already (use --overwrite to replace it)"])
 
 
 def format_identification(body: dict[str, Any], path: Path) -> str:
@@ -271,7 +292,7 @@ def excite_command(args: argparse.Namespace) -> int:
     """``excite FILE [--duration 20] [--out DIR] [--rms-force N] ...``."""
     from cartpend_ocp.identify.discrete import SEED_ESTIMATED
     from cartpend_ocp.identify.excite import ExcitationSettings
-    from cartpend_ocp.runs.identification import excite_into
+    from cartpend_ocp.runs.identification import excite_into, is_excitation_dir
 
     scenario = read_scenario(args.file)
     values = {key: getattr(args, key) for key in ("duration", "rate", "hold", "rms_force")}
@@ -283,7 +304,7 @@ def excite_command(args: argparse.Namespace) -> int:
     settings = _settings(ExcitationSettings, values)
     check_out(args.out)
     name = safe_name(f"{scenario.name}-excitation")
-    path, body = _write(excite_into, (scenario, settings), args, name)
+    path, body = _write(excite_into, (scenario, settings), args, name, is_excitation_dir)
     if args.json:
         print_json({"excitation_dir": str(path.resolve()), **body})
     else:

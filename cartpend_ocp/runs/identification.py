@@ -71,6 +71,16 @@ def identify_into(
     )
 
 
+def is_identification_dir(path: Path) -> bool:
+    """True for a folder ``identify`` wrote (holding ``identification.json``)."""
+    return path.is_dir() and not path.is_symlink() and (path / IDENTIFICATION).is_file()
+
+
+def is_excitation_dir(path: Path) -> bool:
+    """True for a folder ``excite`` wrote (holding ``excitation.json``)."""
+    return path.is_dir() and not path.is_symlink() and (path / EXCITATION).is_file()
+
+
 def _staged(
     out: Path, name: str, overwrite: bool, fill: Callable[[Path], dict[str, Any]]
 ) -> tuple[Path, dict[str, Any]]:

@@ -73,15 +73,24 @@ def test_identify_writes_its_directory_and_the_estimates_plan(
 def test_an_existing_directory_is_refused_unless_overwritten(
     rig_log, scenario_file, tmp_path, capsys
 ):
-    (tmp_path / "rig").mkdir()
-    (tmp_path / "rig" / "mine.txt").write_text("keep")
+    assert identify_cli(rig_log, scenario_file, tmp_path, "--no-plots") == 0
+    (tmp_path / "rig" / "identification.json").write_text("{}")
     assert identify_cli(rig_log, scenario_file, tmp_path, "--no-plots") == 2
     assert "exists already" in capsys.readouterr().err
+    assert (tmp_path / "rig" / "identification.json").read_text() == "{}"
     assert identify_cli(rig_log, scenario_file, tmp_path, "--no-plots", "--overwrite") == 0
     assert sorted(p.name for p in (tmp_path / "rig").iterdir()) == [
         "identification.json",
         "identified.yaml",
     ]
+
+
+def test_a_folder_it_did_not_write_is_never_replaced(rig_log, scenario_file, tmp_path, capsys):
+    (tmp_path / "rig").mkdir()
+    (tmp_path / "rig" / "mine.txt").write_text("keep")
+    assert identify_cli(rig_log, scenario_file, tmp_path, "--no-plots", "--overwrite") == 2
+    assert "is not a directory this command wrote" in capsys.readouterr().err
+    assert [p.name for p in (tmp_path / "rig").iterdir()] == ["mine.txt"]
 
 
 def _bad(text: str, folder: Path) -> Path:
