@@ -42,10 +42,10 @@ from cartpend_ocp.identify.rig import (
     Rig,
     Sensors,
     hidden_model,
+    random_plant,
     run_rig,
     sample_times,
 )
-from cartpend_ocp.physics.model import Friction
 from cartpend_ocp.scenario.loading import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -157,7 +157,7 @@ def calibration(scenario, logs: int, duration: float = 2.0) -> dict[str, Any]:
     began = time.perf_counter()
     for i in range(logs):
         rng = np.random.default_rng(1000 + i)
-        plant = _random_plant(nominal, rng, smoothing)
+        plant = random_plant(nominal, rng, smoothing)
         force = _random_multisine(t, rng)
         log = run_rig(Rig(plant, IDEAL_SENSORS), t, force, [0.0, np.pi, 0.0, 0.0], seed=i).log
         result = identify(log, scenario, settings, cache)
@@ -173,21 +173,6 @@ def calibration(scenario, logs: int, duration: float = 2.0) -> dict[str, Any]:
         "pooled": float(np.mean(inside)),
         "seconds": time.perf_counter() - began,
     }
-
-
-def _random_plant(nominal, rng: np.random.Generator, smoothing: float):
-    plant = hidden_model(nominal, smoothing)
-    f = plant.friction
-    return plant.with_(
-        cart_mass=plant.cart_mass * rng.uniform(0.9, 1.1),
-        friction=Friction(
-            cart_viscous=f.cart_viscous * rng.uniform(0.7, 1.3),
-            cart_coulomb=f.cart_coulomb * rng.uniform(0.7, 1.3),
-            pendulum_viscous=f.pendulum_viscous * rng.uniform(0.7, 1.3),
-            pendulum_coulomb=f.pendulum_coulomb * rng.uniform(0.7, 1.3),
-            smoothing=smoothing,
-        ),
-    )
 
 
 def _random_multisine(t: np.ndarray, rng: np.random.Generator, rms: float = 2.5) -> np.ndarray:

@@ -80,6 +80,28 @@ def hidden_model(nominal: CartPendulum, smoothing: float = 1e-4) -> CartPendulum
     )
 
 
+def random_plant(
+    nominal: CartPendulum, rng: np.random.Generator, smoothing: float = 1e-4
+) -> CartPendulum:
+    """A random rig around :func:`hidden_model`, for calibration runs.
+
+    Its cart mass within 10 %, each friction within 30 % (uniform), the Coulomb ``smoothing``
+    [m/s or rad/s].
+    """
+    plant = hidden_model(nominal, smoothing)
+    f = plant.friction
+    return plant.with_(
+        cart_mass=plant.cart_mass * rng.uniform(0.9, 1.1),
+        friction=Friction(
+            cart_viscous=f.cart_viscous * rng.uniform(0.7, 1.3),
+            cart_coulomb=f.cart_coulomb * rng.uniform(0.7, 1.3),
+            pendulum_viscous=f.pendulum_viscous * rng.uniform(0.7, 1.3),
+            pendulum_coulomb=f.pendulum_coulomb * rng.uniform(0.7, 1.3),
+            smoothing=smoothing,
+        ),
+    )
+
+
 @dataclass(frozen=True)
 class Rig:
     """A simulated rig.

@@ -15,25 +15,9 @@ from identification_support import multisine_force
 
 from cartpend_ocp.identify.api import IdentifySettings, identify
 from cartpend_ocp.identify.discrete import PARAMETERS, parameter_vector
-from cartpend_ocp.identify.rig import IDEAL_SENSORS, Rig, hidden_model, run_rig, sample_times
-from cartpend_ocp.physics.model import Friction
+from cartpend_ocp.identify.rig import IDEAL_SENSORS, Rig, random_plant, run_rig, sample_times
 
 LOGS, DURATION, SMOOTHING = 50, 2.0, 0.01
-
-
-def _random_plant(nominal, rng):
-    plant = hidden_model(nominal, SMOOTHING)
-    f = plant.friction
-    return plant.with_(
-        cart_mass=plant.cart_mass * rng.uniform(0.9, 1.1),
-        friction=Friction(
-            cart_viscous=f.cart_viscous * rng.uniform(0.7, 1.3),
-            cart_coulomb=f.cart_coulomb * rng.uniform(0.7, 1.3),
-            pendulum_viscous=f.pendulum_viscous * rng.uniform(0.7, 1.3),
-            pendulum_coulomb=f.pendulum_coulomb * rng.uniform(0.7, 1.3),
-            smoothing=SMOOTHING,
-        ),
-    )
 
 
 def test_the_95_percent_intervals_cover_the_truth(default_scenario, cache):
@@ -45,7 +29,7 @@ def test_the_95_percent_intervals_cover_the_truth(default_scenario, cache):
     inside = []
     for i in range(LOGS):
         rng = np.random.default_rng(1000 + i)
-        plant = _random_plant(nominal, rng)
+        plant = random_plant(nominal, rng, SMOOTHING)
         force = multisine_force(t, 2.5, seed=1000 + i, top=5.8)
         run = run_rig(Rig(plant, IDEAL_SENSORS), t, force, [0.0, np.pi, 0.0, 0.0], seed=i)
         result = identify(run.log, default_scenario, settings, cache)
