@@ -9,7 +9,9 @@ it, and reusing it with each run warm-started from its neighbour in the sweep,
 per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), what
 drawing each run's pictures adds to a batch, the machine's own ceiling for two workers, and
 the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
-Writes ``results.json`` and ``results.md`` (default: beside this file).
+Writes ``results.json`` and ``results.md`` (default: beside this file). ``--suite identify``
+runs the identification's benchmark alone (``identify_suite.py``) into ``identify.json`` and
+``identify.md``.
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
     parser.add_argument(
         "--suite",
-        choices=("tracking",),
+        choices=("tracking", "identify"),
         help="run this suite alone and write <suite>.json and <suite>.md (results.* untouched)",
     )
     args = parser.parse_args(argv)
@@ -83,10 +85,16 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
     """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out``."""
+    import identify_suite
     import tracking_suite
 
+    suite = {"tracking": tracking_suite, "identify": identify_suite}[name]
     begin = time.perf_counter()
-    result = {"mode": mode, "machine": _machine(), name: tracking_suite.tracking(**plan[name])}
+    if name == "tracking":
+        measured = tracking_suite.tracking(**plan[name])
+    else:
+        measured = identify_suite.identification(mode)
+    result = {"mode": mode, "machine": _machine(), name: measured}
     result["seconds"] = time.perf_counter() - begin
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.json").write_text(json.dumps(result, indent=1, default=float) + "\n")
@@ -94,7 +102,7 @@ def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
     head = (
         f"# cartpend_ocp {name} benchmark ({mode} mode, {result['seconds']:.0f} s, load {load})\n\n"
     )
-    (out / f"{name}.md").write_text(head + tracking_suite.markdown(result[name]))
+    (out / f"{name}.md").write_text(head + suite.markdown(result[name]))
     print(f"wrote {out / name}.md and {name}.json in {result['seconds']:.0f} s")
     return 0
 

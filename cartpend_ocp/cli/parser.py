@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from cartpend_ocp.cli import commands as commands_
+from cartpend_ocp.cli import identification as identification_
 from cartpend_ocp.cli import pictures
 from cartpend_ocp.cli import tracking as tracking_
 from cartpend_ocp.cli.codes import PROG
@@ -51,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
     adders = (_add_solve, _add_analytic, _add_batch, _add_plot, _add_animate, _add_portrait)
-    for add in (*adders, _add_track):
+    for add in (*adders, _add_track, _add_identify, _add_excite):
         add(commands)
     return parser
 
@@ -235,6 +236,33 @@ def _add_track(commands: Subparsers) -> None:
         tracking_.track_command,
     )
     tracking_.add_track(sub)
+
+
+def _add_identify(commands: Subparsers) -> None:
+    sub = _command(
+        commands,
+        "identify",
+        "Estimate the cart mass and the frictions (or the parameters of --estimate) from a "
+        "rig log t,x,theta,F, with their uncertainty, and write OUT/<log stem>/: "
+        "identified.yaml (the scenario with the estimates), identification.json, plots/. "
+        "Exit 0 identified, 1 not (the directory says why), 2 bad input.",
+        identification_.IDENTIFY_EXAMPLES,
+        identification_.identify_command,
+    )
+    identification_.add_identify(sub)
+
+
+def _add_excite(commands: Subparsers) -> None:
+    sub = _command(
+        commands,
+        "excite",
+        "Design a force profile t,F for the rig that makes the parameters identifiable, on "
+        "the rail and within the force limit, and write OUT/<name>-excitation/ with the "
+        "standard deviations predicted for it and for a plain multisine of the same power.",
+        identification_.EXCITE_EXAMPLES,
+        identification_.excite_command,
+    )
+    identification_.add_excite(sub)
 
 
 def _add_out(sub: argparse.ArgumentParser) -> None:

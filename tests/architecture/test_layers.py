@@ -23,9 +23,21 @@ BELOW = {
     "check": {"physics", "scenario"},
     "solve": {"physics", "scenario", "seed", "nlp", "check"},
     "control": {"physics", "scenario", "nlp", "check", "solve"},
-    "viz": {"physics", "scenario", "seed", "check", "solve", "control"},
-    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz"},
-    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz", "runs"},
+    "identify": {"physics", "scenario", "nlp", "check"},
+    "viz": {"physics", "scenario", "seed", "check", "solve", "control", "identify"},
+    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "identify", "viz"},
+    "cli": {
+        "physics",
+        "scenario",
+        "seed",
+        "nlp",
+        "check",
+        "solve",
+        "control",
+        "identify",
+        "viz",
+        "runs",
+    },
 }
 """Each room and the rooms it may import (the rest of its own room aside)."""
 
