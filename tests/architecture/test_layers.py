@@ -24,8 +24,10 @@ BELOW = {
     "solve": {"physics", "scenario", "seed", "nlp", "check"},
     "control": {"physics", "scenario", "nlp", "check", "solve"},
     "viz": {"physics", "scenario", "seed", "check", "solve", "control"},
-    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz"},
-    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz", "runs"},
+    "explore": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz"},
+    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz", "explore"},
+    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz", "explore"}
+    | {"runs"},
 }
 """Each room and the rooms it may import (the rest of its own room aside)."""
 
