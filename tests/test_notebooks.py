@@ -16,14 +16,19 @@ SMALL = {
         'SWEEP_SCENARIO = "no_obstacles.yaml"\nSWEEP_WEIGHTS = [0.5, 2.0]\n'
     ),
     "04_tracking.ipynb": 'SCENARIO = "obstacle_course.yaml"\nRUNS = 8\nSEED = 1\n',
+    "07_explore.ipynb": (
+        'SCENARIO = "obstacle_course.yaml"\nANALYTIC_SCENARIO = "two_posts.yaml"\n'
+        "FUNNEL_RUNS = 4\nBUDGET = 5.0\n"
+    ),
 }
 """Replacement ``parameters`` cells: fewer intervals and sweep points than a person would use."""
 SECONDS = 60
 """Most a notebook may take at the small settings (generous on a loaded 2-core machine)."""
 
 
-def test_there_are_four_notebooks():
-    assert len(NOTEBOOKS) == 4
+def test_there_are_the_notebooks():
+    assert len(NOTEBOOKS) >= 5
+    assert "07_explore.ipynb" in {path.name for path in NOTEBOOKS}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -62,10 +62,8 @@ def plan_figures(solution: Solution) -> str:
         return text
     text += f", defect {check.max_defect:.1e}"
     if math.isfinite(check.min_clearance):
-        text += f", least clearance {1000 * check.min_clearance:.1f} mm"
-    return text + (
-        f", rail margin {1000 * check.rail_margin:.1f} mm, peak |F| {check.max_abs_force:.3g} N"
-    )
+        text += f", least clearance {_mm(check.min_clearance)} mm"
+    return text + f", rail margin {_mm(check.rail_margin)} mm, peak |F| {check.max_abs_force:.3g} N"
 
 
 def differences(planned: Scenario, scenario: Scenario) -> str:
@@ -105,8 +103,13 @@ def funnel_line(funnel: Funnel) -> str:
     closed = funnel.mc.closed
     text = f"closed loop on the plant: {100 * funnel.rate:.0f} % of {funnel.runs} runs succeed"
     if closed.clearance.size and math.isfinite(float(closed.clearance.min())):
-        text += f", least clearance {1000 * float(closed.clearance.min()):.1f} mm"
+        text += f", least clearance {_mm(float(closed.clearance.min()))} mm"
     return text + f" ({funnel.seconds:.1f} s)"
+
+
+def _mm(metres: float) -> str:
+    """``metres`` in millimetres to 0.1 mm (no ``-0.0``)."""
+    return f"{round(1000 * metres, 1) + 0.0:.1f}"
 
 
 def _changes(step: Step) -> str:

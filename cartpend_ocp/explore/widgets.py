@@ -113,6 +113,12 @@ class ExplorePanel:
         """The picture ``name`` (of :data:`FIGURES`) of the state shown, for a cell to show."""
         return FIGURES[name](self.state)
 
+    def picture(self, name: str) -> Any:
+        """The picture ``name`` as the panel shows it (its PNG, not drawn again), to display."""
+        from IPython.display import Image
+
+        return Image(data=self.images[name].value, format="png")
+
     def _ipython_display_(self) -> None:
         from IPython.display import display
 
