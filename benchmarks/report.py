@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import explore_suite
 import tracking_suite
 from suites import fitted_exponent
 
@@ -124,6 +125,8 @@ def markdown(r: dict[str, Any]) -> str:
     ]
     if r.get("tracking"):
         parts.append(tracking_suite.markdown(r["tracking"]))
+    if r.get("explore"):
+        parts.append(explore_suite.markdown(r["explore"]))
     return "\n".join(parts)
 
 

@@ -8,7 +8,8 @@ it, and reusing it with each run warm-started from its neighbour in the sweep,
 ``cartpend-ocp batch``'s own throughput (run_batch: a process per run, worker processes reused
 per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), what
 drawing each run's pictures adds to a batch, the machine's own ceiling for two workers, and
-the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
+the least solve time reaching a verified interval defect below 1e-6 per collocation degree,
+the tracking suite, and the re-plan latency per slider step of notebook 7 (``explore``).
 Writes ``results.json`` and ``results.md`` (default: beside this file).
 """
 
@@ -39,6 +40,7 @@ PLANS = {
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
         "tracking": {"runs": 200, "seed": 12345, "repeats": 3, "friction": True},
+        "explore": {"quick": False},
     },
     "quick": {
         "repeats": 3,
@@ -53,6 +55,7 @@ PLANS = {
         "degrees": [2, 3, 4],
         "accuracy_meshes": [20, 40, 80, 160],
         "tracking": {"runs": 20, "seed": 12345, "repeats": 1, "friction": False},
+        "explore": {"quick": True},
     },
 }
 
@@ -64,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
     parser.add_argument(
         "--suite",
-        choices=("tracking",),
+        choices=("tracking", "explore"),
         help="run this suite alone and write <suite>.json and <suite>.md (results.* untouched)",
     )
     args = parser.parse_args(argv)
@@ -82,11 +85,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
-    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out``."""
-    import tracking_suite
+    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out`` (``<name>_suite.py``)."""
+    import importlib
 
+    suite = importlib.import_module(f"{name}_suite")
     begin = time.perf_counter()
-    result = {"mode": mode, "machine": _machine(), name: tracking_suite.tracking(**plan[name])}
+    result = {"mode": mode, "machine": _machine(), name: getattr(suite, name)(**plan[name])}
     result["seconds"] = time.perf_counter() - begin
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.json").write_text(json.dumps(result, indent=1, default=float) + "\n")
@@ -94,13 +98,14 @@ def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
     head = (
         f"# cartpend_ocp {name} benchmark ({mode} mode, {result['seconds']:.0f} s, load {load})\n\n"
     )
-    (out / f"{name}.md").write_text(head + tracking_suite.markdown(result[name]))
+    (out / f"{name}.md").write_text(head + suite.markdown(result[name]))
     print(f"wrote {out / name}.md and {name}.json in {result['seconds']:.0f} s")
     return 0
 
 
 def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
     """Every suite of the plan; the results as plain data."""
+    import explore_suite
     import suites
     import tracking_suite
 
@@ -137,6 +142,7 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         "parallel_capacity": suites.parallel_capacity,
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
         "tracking": lambda: tracking_suite.tracking(**plan["tracking"]),
+        "explore": lambda: explore_suite.explore(**plan["explore"]),
     }
     for name, step in steps.items():
         started = time.perf_counter()

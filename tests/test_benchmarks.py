@@ -12,6 +12,7 @@ import pytest
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
 SECTIONS = (
     "baseline", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy", "tracking",
+    "explore",
 )  # fmt: skip
 
 
@@ -45,6 +46,8 @@ def test_quick_benchmark_writes_results(tmp_path):
     assert [t["plots"] for t in pictures] == [False, True]
     assert [t["pictures"] for t in pictures] == [0, 3 * pictures[1]["runs"]]
     assert all(t["solved"] == t["runs"] for t in pictures)
+    for case in results["explore"].values():  # every slider step answered, no solver rebuilt
+        assert case["summary"]["steps"] == 6 and case["rebuilt"] == 0
     report = (tmp_path / "results.md").read_text()
     for heading in (
         "## Headline",

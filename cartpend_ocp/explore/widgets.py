@@ -71,7 +71,7 @@ class ExplorePanel:
         self.sliders = {knob.key: slider(knob) for knob in knobs_of(state.scenario)}
         self.status = widgets.HTML()
         self.funnel = widgets.Checkbox(value=runs > 0, description="closed-loop funnel")
-        self.images = {name: widgets.Image(format="png") for name in FIGURES}
+        self.images = {name: picture_widget() for name in FIGURES}
         self._drawn: dict[str, tuple] = {}
         self._quiet = False
         for key, control in self.sliders.items():
@@ -168,6 +168,11 @@ def slider(knob: Knob) -> widgets.FloatSlider:
         style={"description_width": "14em"},
         layout=widgets.Layout(width="34em"),
     )
+
+
+def picture_widget() -> widgets.Image:
+    """An empty PNG image as wide as its picture is drawn, at most the notebook's width."""
+    return widgets.Image(format="png", layout=widgets.Layout(max_width="100%", height="auto"))
 
 
 def _shows(state: ExploreState, name: str) -> tuple:

@@ -115,3 +115,4 @@ def test_the_funnel_switch(panel):
     assert "closed loop on the plant" in panel.status.value
     panel.funnel.value = False
     assert panel.state.funnel is None and panel.images["funnel"].layout.display == "none"
+    assert all(panel.images[name].layout.display is None for name in ("geometry", "series"))
