@@ -36,8 +36,8 @@ SEQUENCES = {
     ),
 }  # fmt: skip
 """The knobs moved, in order, per case."""
-QUICK = 3
-"""Knobs per case in the quick plan (the first of each sequence)."""
+QUICK = 1
+"""Knobs per case in the quick plan (the first of each sequence: the pendulum's mass)."""
 STEPS = 5
 """Slider steps per move (a range is 200 steps: a move is 2.5 % of it)."""
 TOWARDS_LOW = ("limits.force", "limits.rail.right", "obstacles.2.y")

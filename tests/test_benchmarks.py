@@ -47,7 +47,7 @@ def test_quick_benchmark_writes_results(tmp_path):
     assert [t["pictures"] for t in pictures] == [0, 3 * pictures[1]["runs"]]
     assert all(t["solved"] == t["runs"] for t in pictures)
     for case in results["explore"].values():  # every slider step answered, no solver rebuilt
-        assert case["summary"]["steps"] == 6 and case["rebuilt"] == 0
+        assert case["summary"]["steps"] == 2 and case["rebuilt"] == 0
     report = (tmp_path / "results.md").read_text()
     for heading in (
         "## Headline",

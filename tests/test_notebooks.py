@@ -18,7 +18,7 @@ SMALL = {
     "04_tracking.ipynb": 'SCENARIO = "obstacle_course.yaml"\nRUNS = 8\nSEED = 1\n',
     "07_explore.ipynb": (
         'SCENARIO = "obstacle_course.yaml"\nANALYTIC_SCENARIO = "two_posts.yaml"\n'
-        "FUNNEL_RUNS = 4\nBUDGET = 5.0\n"
+        "FUNNEL_RUNS = 4\nBUDGET = 2.0\n"
     ),
 }
 """Replacement ``parameters`` cells: fewer intervals and sweep points than a person would use."""

@@ -193,7 +193,8 @@ def with_settings(state: ExploreState, **settings: float | bool) -> ExploreState
     if new.funnel_runs <= 0:
         return replace(state, funnel=None)
     funnel = state.funnel
-    if state.plan is not None and (funnel is None or funnel.runs != new.funnel_runs):
+    asked = (new.funnel_runs, new.seed)
+    if state.plan is not None and (funnel is None or (funnel.runs, funnel.seed) != asked):
         funnel = funnel_of(state.planned, state.plan.trajectory, new.funnel_runs, new.seed)
     return replace(state, funnel=funnel)
 

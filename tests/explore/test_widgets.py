@@ -9,13 +9,15 @@ from __future__ import annotations
 import pytest
 
 from cartpend_ocp.check.verification import verify
-from cartpend_ocp.explore import REFUSED, ExploreSettings, rebuilt, start
+from cartpend_ocp.explore import REFUSED, ExploreSettings, rebuilt, start, with_settings
 from cartpend_ocp.explore.widgets import ExplorePanel, tab_of
 
 widgets = pytest.importorskip("ipywidgets")
 
 BUDGET = 6.0
 """Seconds a re-plan may take here (a loaded 2-core machine)."""
+FAILING = 2.0
+"""Seconds given to the re-plan that cannot be verified."""
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +70,10 @@ def test_a_sequence_of_slider_moves(panel):
     # the ball on the rail: the pivot itself would pass through it; no plan can
     good = panel.state
     funnel_picture = panel.images["funnel"].value
+    panel.state = with_settings(panel.state, time_budget=FAILING)  # it will not be verified
     step = move(panel, obstacles__2__y=0.0)
+    panel.state = with_settings(panel.state, time_budget=BUDGET)
+    assert step.seconds < FAILING + 2.0
     assert not step.verified and step.explained
     assert any(line.startswith("obstacle 2 'ball above the rail'") for line in step.diagnosis)
     assert panel.state.plan is good.plan and panel.state.stale  # the last good plan stays
