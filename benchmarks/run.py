@@ -8,10 +8,11 @@ it, and reusing it with each run warm-started from its neighbour in the sweep,
 ``cartpend-ocp batch``'s own throughput (run_batch: a process per run, worker processes reused
 per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), what
 drawing each run's pictures adds to a batch, the machine's own ceiling for two workers, and
-the least solve time reaching a verified interval defect below 1e-6 per collocation degree.
-Writes ``results.json`` and ``results.md`` (default: beside this file). ``--suite identify``
-runs the identification's benchmark alone (``identify_suite.py``) into ``identify.json`` and
-``identify.md``.
+the least solve time reaching a verified interval defect below 1e-6 per collocation degree,
+the tracking suite, and the re-plan latency per slider step of notebook 7 (``explore``).
+Writes ``results.json`` and ``results.md`` (default: beside this file). ``--suite NAME`` runs
+one suite alone (``NAME_suite.py``: tracking, explore, or the identification's benchmark,
+``identify``) into ``NAME.json`` and ``NAME.md``.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ PLANS = {
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
         "tracking": {"runs": 200, "seed": 12345, "repeats": 3, "friction": True},
+        "explore": {"quick": False},
     },
     "quick": {
         "repeats": 3,
@@ -55,8 +57,13 @@ PLANS = {
         "degrees": [2, 3, 4],
         "accuracy_meshes": [20, 40, 80, 160],
         "tracking": {"runs": 20, "seed": 12345, "repeats": 1, "friction": False},
+        "explore": {"quick": True},
     },
 }
+
+
+SUITES = {"tracking": "tracking", "explore": "explore", "identify": "identification"}
+"""The suites ``--suite`` runs alone: name -> the measuring function of ``<name>_suite.py``."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
     parser.add_argument(
         "--suite",
-        choices=("tracking", "identify"),
+        choices=tuple(SUITES),
         help="run this suite alone and write <suite>.json and <suite>.md (results.* untouched)",
     )
     args = parser.parse_args(argv)
@@ -84,16 +91,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
-    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out``."""
-    import identify_suite
-    import tracking_suite
+    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out`` (``<name>_suite.py``)."""
+    import importlib
 
-    suite = {"tracking": tracking_suite, "identify": identify_suite}[name]
+    suite = importlib.import_module(f"{name}_suite")
     begin = time.perf_counter()
-    if name == "tracking":
-        measured = tracking_suite.tracking(**plan[name])
-    else:
-        measured = identify_suite.identification(mode)
+    measured = getattr(suite, SUITES[name])(**plan.get(name, {"mode": mode}))
     result = {"mode": mode, "machine": _machine(), name: measured}
     result["seconds"] = time.perf_counter() - begin
     out.mkdir(parents=True, exist_ok=True)
@@ -109,6 +112,7 @@ def run_suite(name: str, mode: str, plan: dict[str, Any], out: Path) -> int:
 
 def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
     """Every suite of the plan; the results as plain data."""
+    import explore_suite
     import suites
     import tracking_suite
 
@@ -145,6 +149,7 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         "parallel_capacity": suites.parallel_capacity,
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
         "tracking": lambda: tracking_suite.tracking(**plan["tracking"]),
+        "explore": lambda: explore_suite.explore(**plan["explore"]),
     }
     for name, step in steps.items():
         started = time.perf_counter()

@@ -20,14 +20,19 @@ SMALL = {
         'SCENARIO = "obstacle_course.yaml"\nDURATION = 6.0\nDESIGN_ITERATIONS = 20\n'
         'REPLAN = "no_obstacles.yaml"\nSEED = 0\n'
     ),
+    "07_explore.ipynb": (
+        'SCENARIO = "obstacle_course.yaml"\nANALYTIC_SCENARIO = "two_posts.yaml"\n'
+        "FUNNEL_RUNS = 4\nBUDGET = 2.0\n"
+    ),
 }
 """Replacement ``parameters`` cells: fewer intervals and sweep points than a person would use."""
 SECONDS = 60
 """Most a notebook may take at the small settings (generous on a loaded 2-core machine)."""
 
 
-def test_there_are_five_notebooks():
-    assert len(NOTEBOOKS) == 5
+def test_there_are_the_notebooks():
+    assert {path.name for path in NOTEBOOKS} >= {"06_identification.ipynb", "07_explore.ipynb"}
+    assert len(NOTEBOOKS) == 6
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -25,19 +25,11 @@ BELOW = {
     "control": {"physics", "scenario", "nlp", "check", "solve"},
     "identify": {"physics", "scenario", "nlp", "check"},
     "viz": {"physics", "scenario", "seed", "check", "solve", "control", "identify"},
-    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "identify", "viz"},
-    "cli": {
-        "physics",
-        "scenario",
-        "seed",
-        "nlp",
-        "check",
-        "solve",
-        "control",
-        "identify",
-        "viz",
-        "runs",
-    },
+    "explore": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "viz"},
+    "runs": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "identify", "viz"}
+    | {"explore"},
+    "cli": {"physics", "scenario", "seed", "nlp", "check", "solve", "control", "identify", "viz"}
+    | {"explore", "runs"},
 }
 """Each room and the rooms it may import (the rest of its own room aside)."""
 
