@@ -21,6 +21,7 @@ the rows (a third fewer instructions). Ipopt's constraint values come from the N
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -70,7 +71,13 @@ class Scatter:
 
 
 def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
-    """``grad_f``, ``jac_g`` and ``hess_lag`` of the problem's NLP, assembled per interval."""
+    """``grad_f``, ``jac_g`` and ``hess_lag`` of the problem's NLP, assembled per interval.
+
+    A :class:`~cartpend_ocp.nlp.phases.PhaseProblem` (a structure with ``phases``) has its
+    own: :func:`_phase_derivative_functions`.
+    """
+    if problem.structure.phases:
+        return _phase_derivative_functions(problem)
     local = _local_derivatives(problem.interval)
     w, p = problem.nlp["x"], problem.nlp["p"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", problem.nlp["g"].sparsity())
@@ -84,23 +91,65 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     hess_nz = local["hess_nz"].map(N)(z, p, lam_f, lam, fractions)
     f = problem.nlp["f"]
     gradient = ca.densify(ca.gradient(f, w))  # the objective is small: plain MX AD
+    jacobian = jac(ca.vec(jac_nz))
+    return _functions(problem, (lam_f, lam_g), jacobian, hess(ca.vec(hess_nz)), gradient)
+
+
+def _phase_derivative_functions(problem: Any) -> dict[str, ca.Function]:
+    """The derivatives of a :class:`~cartpend_ocp.nlp.phases.PhaseProblem`.
+
+    As :func:`derivative_functions`, the intervals' fractions taken from the parameters
+    (after the scenario's) and each interval's phase share among its variables; the sum row
+    ``sum(S) - 1`` after the intervals' rows (linear: no Hessian of its own).
+    """
+    local_d = _local_derivatives(problem.interval)
+    w, p = problem.nlp["x"], problem.nlp["p"]
+    shared, local = p[: problem.shared_count], p[problem.shared_count :]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", problem.nlp["g"].size1())
+    z = problem.local_variables(w)
+    N = problem.structure.intervals
+    n_rows = problem.interval.size1_out(0)
+    jac, hess = _scatters(problem, local_d)
+    jac_nz = local_d["jac_nz"].map(N)(z, shared, local.T)
+    lam = ca.reshape(lam_g[: n_rows * N], n_rows, N)
+    hess_nz = local_d["hess_nz"].map(N)(z, shared, lam_f, lam, local.T)
+    gradient = ca.densify(ca.gradient(problem.nlp["f"], w))
+    jacobian = ca.vertcat(jac(ca.vec(jac_nz)), _sum_row(problem))
+    return _functions(problem, (lam_f, lam_g), jacobian, hess(ca.vec(hess_nz)), gradient)
+
+
+def _functions(
+    problem: Any, multipliers: tuple[ca.MX, ca.MX], jacobian: ca.MX, hessian: ca.MX, gradient: ca.MX
+) -> dict[str, ca.Function]:
+    """The three Functions in the signatures CasADi's Ipopt interface expects."""
+    w, p, f = problem.nlp["x"], problem.nlp["p"], problem.nlp["f"]
+    lam_f, lam_g = multipliers
+    n_g = problem.nlp["g"].size1()
     return {
         "grad_f": ca.Function("nlp_grad_f", [w, p], [f, gradient], ["x", "p"], ["f", "grad"]),
         "jac_g": ca.Function(
             "nlp_jac_g",
             [w, p],
-            [ca.MX(n_rows * N, 1), jac(ca.vec(jac_nz))],  # g: unread, so no nonzeros
+            [ca.MX(n_g, 1), jacobian],  # g: unread, so no nonzeros
             ["x", "p"],
             ["g", "jac"],
         ),
         "hess_lag": ca.Function(
             "nlp_hess_l",
             [w, p, lam_f, lam_g],
-            [hess(ca.vec(hess_nz))],
+            [hessian],
             ["x", "p", "lam_f", "lam_g"],
             ["hess"],
         ),
     }
+
+
+def _sum_row(problem: Any) -> ca.DM:
+    """The Jacobian row of ``sum(S) - 1`` of a phase problem (none with one phase)."""
+    if not problem.sum_rows:
+        return ca.DM(0, problem.size)
+    shares = list(range(problem.base_size, problem.size))
+    return ca.DM.triplet([0] * len(shares), shares, [1.0] * len(shares), 1, problem.size)
 
 
 def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:

@@ -37,6 +37,7 @@ import casadi as ca
 
 from cartpend_ocp.nlp.derivatives import derivative_functions
 from cartpend_ocp.nlp.jit import compiled_functions, compiler
+from cartpend_ocp.nlp.phases import build_problem
 from cartpend_ocp.nlp.transcription import CollocationProblem, Structure
 
 WARM_START_OPTIONS = {
@@ -146,9 +147,9 @@ class SolverCache:
         self._solvers: OrderedDict[tuple, BuiltSolver] = OrderedDict()
 
     def problem(self, structure: Structure) -> CollocationProblem:
-        """The NLP of ``structure``, built on first use."""
+        """The NLP of ``structure``, built on first use (with phases: a ``PhaseProblem``)."""
         if structure not in self._problems:
-            self._problems[structure] = CollocationProblem(structure)
+            self._problems[structure] = build_problem(structure)
         self._problems.move_to_end(structure)
         _trim(self._problems, self.size)
         return self._problems[structure]

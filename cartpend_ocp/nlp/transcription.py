@@ -101,6 +101,10 @@ class Structure:
     friction : whether the dynamics carry the friction terms. Without them (a scenario whose
         friction coefficients are all 0) the NLP is cheaper to evaluate and ignores the
         friction parameters; see :func:`_state_derivative`.
+    phases : intervals per phase of a mesh cut at velocity reversals, summing to
+        ``intervals`` (:mod:`cartpend_ocp.nlp.phases`: each phase's share of the horizon is a
+        variable, the interval lengths within it are parameters); empty for the NLP above,
+        whose mesh is :attr:`fractions`.
     """
 
     intervals: int
@@ -111,6 +115,7 @@ class Structure:
     fractions: tuple[float, ...] = ()
     separation: str = "line"
     friction: bool = True
+    phases: tuple[int, ...] = ()
 
     @property
     def mesh_fractions(self) -> np.ndarray:

@@ -16,6 +16,7 @@ from cartpend_ocp.physics.trajectory import Phase, Trajectory
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.viz.animation import animate
+from cartpend_ocp.viz.friction import plot_friction
 from cartpend_ocp.viz.geometry import plot_geometry
 from cartpend_ocp.viz.phase import plot_phase
 from cartpend_ocp.viz.time_series import plot_time_series
@@ -54,6 +55,8 @@ def load_run(run_dir: str | Path) -> RunRecord:
 def plot_run(run_dir: str | Path) -> list[Path]:
     """Write ``plots/time_series.png``, ``plots/geometry.png``, ``plots/phase.png``.
 
+    With friction in the model also ``plots/friction.png`` (:func:`plot_run_friction`).
+
     Returns
     -------
     The paths written, in that order.
@@ -71,7 +74,31 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         target = plots / f"{name}.png"
         plot(run.scenario, run.trajectories, target)
         written.append(target)
+    if has_friction(run.scenario):
+        written.append(plot_run_friction(run))
     return written
+
+
+def has_friction(scenario: Scenario) -> bool:
+    """True when any friction coefficient of the scenario's model is not 0."""
+    fr = scenario.model.friction
+    return any(
+        c != 0.0
+        for c in (fr.cart_viscous, fr.cart_coulomb, fr.pendulum_viscous, fr.pendulum_coulomb)
+    )
+
+
+def plot_run_friction(run: RunRecord) -> Path:
+    """``plots/friction.png``: friction against time, the reversals and the mesh marked.
+
+    The defects are ``summary.json``'s where it has them for the first trajectory drawn.
+    """
+    target = run.path / "plots" / "friction.png"
+    defects = (run.summary.get("verification") or {}).get("interval_defects")
+    if run.optimal is None or defects is None or len(defects) != run.optimal.t.size - 1:
+        defects = None
+    plot_friction(run.scenario, run.trajectories, target, defects=defects)
+    return target
 
 
 def _read_trajectory(path: Path, label: str, scenario: Scenario) -> Trajectory | None:

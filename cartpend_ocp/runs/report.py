@@ -30,7 +30,7 @@ COLUMNS = (
 )
 VERIFICATION = ("passed", "max_defect", "min_clearance", "rail_margin", "boundary_error")
 """Entries of ``summary.json``'s ``verification`` quoted under each scenario."""
-PICTURES = ("time_series.png", "geometry.png", "phase.png", "animation.gif")
+PICTURES = ("time_series.png", "geometry.png", "phase.png", "friction.png", "animation.gif")
 
 
 def limit_excess(scenario: Scenario, figures: Mapping[str, Any]) -> dict[str, float]:

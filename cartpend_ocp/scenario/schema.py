@@ -242,6 +242,38 @@ def _coarse_meshes(value: Any) -> str | tuple[int, ...]:
     return tuple(value)
 
 
+def _smoothing_path(value: Any) -> tuple[float, ...]:
+    """A YAML list of smoothings [m/s or rad/s] as a tuple (each within the smoothing's range)."""
+    expected = "expected a list of smoothings (numbers in [0.0001, 10] m/s or rad/s)"
+    if not isinstance(value, list | tuple):
+        raise ValueError(f"{expected}, got {show(value)}")
+    numbers = [v for v in value if isinstance(v, int | float) and not isinstance(v, bool)]
+    if len(numbers) != len(value) or not all(1e-4 <= v <= 10.0 for v in numbers):
+        raise ValueError(f"{expected}, got {show(list(value))}")
+    return tuple(float(v) for v in value)
+
+
+class FrictionSolveConfig(Strict):
+    """How plans with Coulomb friction are solved (``docs/method.md``, "Friction")."""
+
+    mesh: Literal["reversals", "uniform"] = "reversals"
+    """``reversals``: solves at larger smoothings on the uniform mesh first, then a mesh cut
+    into phases at the velocity reversals, each phase's length a variable and the reversing
+    joint's velocity held at 0 at each cut; ``uniform``: the uniform mesh at the scenario's
+    smoothing and the bisection refinement, as without friction"""
+    smoothing_path: Annotated[
+        tuple[float, ...],
+        PlainValidator(_smoothing_path),
+        PlainSerializer(list),
+    ] = (0.1, 0.03)
+    """smoothings [m/s or rad/s] solved on the uniform mesh before the phases, each from the
+    last (those not above ``model.friction.smoothing`` are skipped); ``[]``: none, the first
+    solve at the scenario's own smoothing"""
+    rounds: Annotated[int, Field(ge=1, le=10, strict=True)] = 4
+    """most solves on reversal phases, each designed again from the last one's reversals with
+    its failing intervals halved"""
+
+
 class OcpConfig(Strict):
     """Transcription settings."""
 
@@ -267,6 +299,8 @@ class OcpConfig(Strict):
     """interval counts solved first, coarsest first, each from the last and the scenario's
     mesh from the finest (:mod:`~cartpend_ocp.solve.ladder`): ``auto`` (with obstacles N / 2,
     N / 4... while at least 50), a list, or ``[]`` for a single solve"""
+    friction: FrictionSolveConfig = FrictionSolveConfig()
+    """how a scenario with Coulomb friction is solved (no effect without it)"""
 
     @field_validator("coarse_meshes")
     @classmethod

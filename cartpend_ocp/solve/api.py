@@ -21,6 +21,7 @@ from cartpend_ocp.scenario.loading import validated
 from cartpend_ocp.scenario.schema import Scenario
 from cartpend_ocp.solve.context import SolveContext
 from cartpend_ocp.solve.continuation import solve_with_continuation
+from cartpend_ocp.solve.friction import solve_with_friction, uses_reversal_mesh
 from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.solve.result import Iterate, Solution
@@ -47,7 +48,9 @@ def solve_scenario(
     tolerances : what the verification accepts.
     feasibility : with a zero objective: can the task be done at all?
     continuation : False: only the first attempt (no fallbacks, no refinement): one Ipopt
-        solve, or with ``ocp.coarse_meshes`` the ladder of :mod:`cartpend_ocp.solve.ladder`.
+        solve, or with ``ocp.coarse_meshes`` the ladder of :mod:`cartpend_ocp.solve.ladder`;
+        with Coulomb friction the plan of :mod:`cartpend_ocp.solve.friction` from ``guess``
+        (the eased solves and the phases).
     neighbour : a re-plan: the solution (or its :attr:`Solution.iterate`) of a scenario of
         the same structure that differs in its numbers (masses, limits, start and goal,
         obstacle positions...). The first attempt starts from its primal and dual values
@@ -81,7 +84,11 @@ def solve_scenario(
         start = make_guess(scenario, guess)
     except Exception as err:  # a guess that cannot be made is a failed solve, not a crash
         return Solution("failed", f"warm start {name!r} unavailable: {err}", warm_start=name)
-    climb = solve_on_ladder(scenario, start, name, context, meshes=coarse_meshes(scenario, guess))
+    meshes = coarse_meshes(scenario, guess)
+    if uses_reversal_mesh(scenario):
+        plan = solve_with_friction(scenario, start, name, context, meshes=meshes)
+        return replace(plan.solution, attempts=plan.attempts)
+    climb = solve_on_ladder(scenario, start, name, context, meshes=meshes)
     return replace(climb.solution, attempts=climb.attempts()) if climb.rungs else climb.solution
 
 

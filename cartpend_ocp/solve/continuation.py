@@ -16,7 +16,14 @@ attempt ends verified:
 Every attempt is capped by its share of the budget (``max_wall_time``, at most what is left;
 :class:`~cartpend_ocp.solve.context.Budget`).
 An attempt that converges but fails the dense check between the nodes is refined
-(:mod:`cartpend_ocp.solve.refine`) before the next attempt is tried. Each attempt is recorded
+(:mod:`cartpend_ocp.solve.refine`) before the next attempt is tried.
+
+A scenario with Coulomb friction (:func:`~cartpend_ocp.solve.friction.uses_reversal_mesh`)
+goes through the same attempts, each solved as :mod:`cartpend_ocp.solve.friction` plans:
+every warm start's solve (and the fine solve of the mesh continuation) at larger smoothings
+first, then on phases cut at the reversals instead of the bisection refinement; the homotopy
+and the coarse mesh at the path's first smoothing, the homotopy's last step followed by the
+later smoothings and the phases. Each attempt is recorded
 (:class:`~cartpend_ocp.solve.result.Attempt`); without a verified solution the result is the
 attempt closest to feasible, with its diagnosis (:mod:`cartpend_ocp.check.diagnosis`), and the
 status ``infeasible`` when any attempt at the real obstacles ended with Ipopt declaring
@@ -35,6 +42,7 @@ from cartpend_ocp.nlp.transcription import Structure
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import GUESS_NAMES, ObstacleItem, Scenario
 from cartpend_ocp.solve.context import SolveContext
+from cartpend_ocp.solve.friction import eased, from_eased, solve_with_friction, uses_reversal_mesh
 from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.solve.refine import refine
@@ -177,8 +185,10 @@ def _solve(
 ) -> Solution | None:
     """Solve the real scenario from ``start`` by way of ``meshes`` (the ladder).
 
-    Refine on a dense failure.
+    Refine on a dense failure. With Coulomb friction: :func:`_with_friction`.
     """
+    if uses_reversal_mesh(scenario):
+        return _with_friction(search, name, scenario, start, meshes)
     climb = solve_on_ladder(scenario, start, name, search.context, meshes=meshes)
     search.attempts.extend(climb.attempts())
     solution = climb.solution
@@ -189,6 +199,16 @@ def _solve(
     if converged(solution) and not solution.solved:
         return _refined(search, name, solution)
     return solution
+
+
+def _with_friction(
+    search: Search, name: str, scenario: Scenario, start: Trajectory, meshes: tuple[int, ...]
+) -> Solution | None:
+    """A plan with friction from ``start`` (:mod:`cartpend_ocp.solve.friction`)."""
+    plan = solve_with_friction(scenario, start, name, search.context, meshes=meshes)
+    search.attempts.extend(plan.attempts)
+    search.candidates.extend(plan.candidates)
+    return plan.solution
 
 
 def _refined(search: Search, name: str, solution: Solution) -> Solution | None:
@@ -206,9 +226,10 @@ def _homotopy(search: Search) -> Solution | None:
     began, steps, iterations = time.perf_counter(), 0, 0
     scale, step, start = 0.0, HOMOTOPY_STEP, make_guess(search.scenario, "linear")
     current, last = HOMOTOPY_START, None
-    problem = search.context.cache.problem(Structure.of(search.scenario))
+    base = eased(search.scenario)  # the scenario itself without Coulomb friction
+    problem = search.context.cache.problem(Structure.of(base))
     while step >= HOMOTOPY_MIN_STEP and not search.out_of_time:
-        scaled = scaled_obstacles(search.scenario, current)
+        scaled = scaled_obstacles(base, current)
         solution = solve_problem(problem, scaled, start, "homotopy", search.context)
         steps, iterations = steps + 1, iterations + solution.iterations
         if converged(solution):
@@ -239,10 +260,23 @@ def _homotopy_result(
         search.attempts.append(Attempt(name, "failed", iterations, seconds, float("nan")))
         return None
     solution = replace(last, iterations=iterations, warm_start="homotopy")
+    if uses_reversal_mesh(search.scenario):
+        return _followed(search, name, solution, seconds)
     search.record(name, solution, seconds)
     if not solution.solved:
         return _refined(search, "homotopy", solution)
     return solution
+
+
+def _followed(search: Search, name: str, solution: Solution, seconds: float) -> Solution | None:
+    """The homotopy's last step, at the eased smoothing, followed to the scenario's own."""
+    search.record(name, replace(solution, status="converged"), seconds, real=False)
+    if search.out_of_time:
+        return None
+    plan = from_eased(search.scenario, solution, "homotopy", search.context)
+    search.attempts.extend(plan.attempts)
+    search.candidates.extend(plan.candidates)
+    return plan.solution
 
 
 def _coarse_to_fine(search: Search) -> Solution | None:
@@ -251,7 +285,7 @@ def _coarse_to_fine(search: Search) -> Solution | None:
     intervals = max(COARSE_MIN, ocp.intervals // COARSE_FACTOR)
     if intervals >= ocp.intervals:
         return None
-    coarse = search.scenario.with_changes(ocp={"intervals": intervals})
+    coarse = eased(search.scenario).with_changes(ocp={"intervals": intervals})
     problem = search.context.cache.problem(Structure.of(coarse))
     for name in GUESS_NAMES:
         if search.out_of_time:

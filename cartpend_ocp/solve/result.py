@@ -39,6 +39,8 @@ class Solution:
     diagnosis : without a verified solution, the violated constraints of ``trajectory``
         ranked worst first, in words (:mod:`cartpend_ocp.check.diagnosis`), then hints.
     fractions : the mesh solved on, each interval's share of ``final_time`` (N,).
+    friction : how a plan with Coulomb friction was solved (smoothings, reversal phases,
+        rounds: :mod:`cartpend_ocp.solve.friction`); None for the others.
     """
 
     status: str
@@ -57,6 +59,7 @@ class Solution:
     attempts: tuple[Attempt, ...] = ()
     diagnosis: tuple[str, ...] = ()
     fractions: tuple[float, ...] = ()
+    friction: FrictionRecord | None = None
 
     @property
     def solved(self) -> bool:
@@ -118,3 +121,81 @@ class Iterate:
     def arguments(self) -> dict[str, np.ndarray]:
         """The ``nlpsol`` arguments starting from this point."""
         return {"x0": self.x, "lam_x0": self.lam_x, "lam_g0": self.lam_g}
+
+
+@dataclass(frozen=True)
+class Cut:
+    """A velocity reversal a mesh was cut at (a node where that joint's velocity is 0).
+
+    Attributes
+    ----------
+    time : when [s], on the solution the mesh was designed from.
+    joint : ``"cart"`` or ``"pendulum"``.
+    layer : how long the smoothed Coulomb friction takes to flip there [s].
+    """
+
+    time: float
+    joint: str
+    layer: float
+
+
+@dataclass(frozen=True)
+class Round:
+    """One solve of a plan with friction: an eased one, or one on reversal phases.
+
+    Attributes
+    ----------
+    name : what was solved (``analytic at smoothing 0.1``, ``analytic on reversal phases (1)``).
+    smoothing : the Coulomb smoothing it was solved at [m/s or rad/s].
+    intervals : N of its mesh.
+    phases : its phase count (1 for a solve on the uniform mesh).
+    status : its status, as :attr:`Solution.status` (verified at ``smoothing``).
+    objective : its objective.
+    max_defect : its largest verified interval defect.
+    iterations : Ipopt iterations (a ladder's summed over its meshes).
+    seconds : wall time [s].
+    """
+
+    name: str
+    smoothing: float
+    intervals: int
+    phases: int
+    status: str
+    objective: float
+    max_defect: float
+    iterations: int
+    seconds: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain mapping of the fields."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class FrictionRecord:
+    """How a plan with Coulomb friction was solved (``summary.json``'s ``friction``).
+
+    Attributes
+    ----------
+    mesh : ``"reversals"`` (eased solves, then phases cut at the reversals) or ``"uniform"``.
+    smoothing_path : the smoothings solved before the scenario's own, largest first.
+    phases : intervals per phase of the last phase solve (empty when none ran).
+    cuts : the reversals its mesh was cut at.
+    rounds : every solve of the plan, in order.
+    """
+
+    mesh: str
+    smoothing_path: tuple[float, ...] = ()
+    phases: tuple[int, ...] = ()
+    cuts: tuple[Cut, ...] = ()
+    rounds: tuple[Round, ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain, JSON-ready mapping."""
+        return {
+            "mesh": self.mesh,
+            "smoothing_path": list(self.smoothing_path),
+            "phases": list(self.phases),
+            "cuts": [{"time": c.time, "joint": c.joint, "layer": c.layer} for c in self.cuts],
+            "rounds": [r.as_dict() for r in self.rounds],
+        }

@@ -83,21 +83,46 @@ def solve_problem(
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, context.tolerances)
     status, message = _status(stats, check)
+    return unpacked(
+        (status, message),
+        result,
+        stats,
+        trajectory,
+        check,
+        objective=float(problem.objective(result["x"], parameters)),  # at the returned x
+        final_time=variables.T,
+        solve_seconds=solve_seconds,
+        build_seconds=build_seconds,
+        warm_start="neighbour" if iterate else name,
+        log=read_log(entry.log_path, offset),
+        fractions=tuple(float(f) for f in problem.fractions),
+    )
+
+
+def unpacked(
+    verdict: tuple[str, str],
+    result: dict[str, Any],
+    stats: dict[str, Any],
+    trajectory: Trajectory,
+    check: Verification,
+    **figures: Any,
+) -> Solution:
+    """The :class:`Solution` of one Ipopt run.
+
+    ``verdict`` its status and message, ``result`` and ``stats`` Ipopt's, ``trajectory`` the
+    collocation polynomial and ``check`` its verification; ``figures`` the other fields
+    (objective, final time, times, warm start, log, fractions).
+    """
+    status, message = verdict
     return Solution(
         status=status,
         message=message,
         trajectory=trajectory,
-        objective=float(problem.objective(result["x"], parameters)),  # at the returned x
-        final_time=variables.T,
         iterations=int(stats.get("iter_count", 0)),
-        solve_seconds=solve_seconds,
-        build_seconds=build_seconds,
         stats=stats,
         verification=check,
-        warm_start="neighbour" if iterate else name,
-        log=read_log(entry.log_path, offset),
         iterate=Iterate.of(result),
-        fractions=tuple(float(f) for f in problem.fractions),
+        **figures,
     )
 
 

@@ -11,9 +11,10 @@ from typing import Any
 import numpy as np
 
 from cartpend_ocp.check.figures import figures
+from cartpend_ocp.check.reversals import find_reversals, friction_joints
 from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.scenario.schema import Scenario
-from cartpend_ocp.solve.result import Solution
+from cartpend_ocp.solve.result import FrictionRecord, Solution
 
 FUNCTION_TIMERS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")
 
@@ -46,6 +47,7 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
         "rail_margin": check.rail_margin if check else None,
         "verification": _verification(check),
         "ipopt": ipopt_summary(solution.stats),
+        "friction": friction_summary(scenario, solution),
     }
     trajectory = getattr(analytic, "trajectory", analytic)
     body["analytic"] = _analytic_figures(scenario, trajectory) if trajectory is not None else None
@@ -77,6 +79,25 @@ def mesh_summary(scenario: Scenario, solution: Solution) -> dict[str, Any]:
         coarse = solution.final_time / scenario.ocp.intervals
         body["interval_lengths"] = [float(h) for h in lengths]
         body["refined"] = [float(t) for t in starts[lengths < coarse * (1 - 1e-9)]]
+    return body
+
+
+def friction_summary(scenario: Scenario, solution: Solution) -> dict[str, Any] | None:
+    """How a plan with Coulomb friction was solved, and the reversals of its trajectory.
+
+    ``mesh``, ``smoothing_path``, ``phases``, ``cuts`` (time, joint, layer), ``rounds``
+    (:class:`~cartpend_ocp.solve.result.FrictionRecord`) and ``reversals``: every velocity
+    reversal of the returned trajectory (time [s], joint, layer [s], ``interior``: False for a
+    start or goal at rest). None for a scenario without Coulomb friction.
+    """
+    if not friction_joints(scenario):
+        return None
+    record = solution.friction or FrictionRecord(mesh=scenario.ocp.friction.mesh)
+    body = record.as_dict()
+    found = find_reversals(scenario, solution.trajectory) if solution.trajectory else ()
+    body["reversals"] = [
+        {"time": r.time, "joint": r.joint, "layer": r.layer, "interior": r.interior} for r in found
+    ]
     return body
 
 

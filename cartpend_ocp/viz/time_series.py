@@ -22,6 +22,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from cartpend_ocp.check.reversals import VELOCITY_COLUMNS, find_reversals
 from cartpend_ocp.physics.dense import dense_times
 from cartpend_ocp.physics.model import FORCE_LABEL, STATE_LABELS, STATE_UNITS
 from cartpend_ocp.physics.trajectory import Phase, Trajectory
@@ -53,7 +54,8 @@ def plot_time_series(
     Returns
     -------
     The figure: a 3 x 2 grid of x, theta, dx, dtheta, F and the least rod clearance [mm]
-    against time [s], with the rail, force and clearance limits drawn. Each state and force
+    against time [s], with the rail, force and clearance limits drawn, and with Coulomb
+    friction the first trajectory's velocity reversals marked. Each state and force
     panel is scaled to the first trajectory (see :func:`frame_panel`); without obstacles the
     clearance panel holds the legend and says so.
     """
@@ -68,6 +70,8 @@ def plot_time_series(
         _draw_limits(axes, scenario)
         for trajectory, style in zip(trajectories, styles, strict=True):
             _mark_phases(panels, trajectory, style["color"])
+        if trajectories:
+            _mark_reversals(axes, scenario, trajectories[0], styles[0]["color"])
         _label_series(axes, scenario)
         figure.suptitle(f"{scenario.name}: states and force against time")
         handles, labels = unique_legend(axes)
@@ -249,6 +253,27 @@ def _mark_phases(axes: np.ndarray, trajectory: Trajectory, color: str) -> None:
     for ax in axes[:2]:
         for phase in (p for p in trajectory.phases if p.end > p.start):
             _phase_label(ax, phase, color, narrow=(phase.end - phase.start) < 0.08 * span)
+
+
+def _mark_reversals(
+    axes: np.ndarray, scenario: Scenario, trajectory: Trajectory, color: str
+) -> None:
+    """Open circles where the cart's or the pendulum's velocity reverses (Coulomb friction flips).
+
+    On the ``dx`` and ``dtheta`` panels, for the joints with Coulomb friction only.
+    """
+    for reversal in find_reversals(scenario, trajectory):
+        if reversal.interior:
+            axes[VELOCITY_COLUMNS[reversal.joint]].plot(
+                reversal.time,
+                0.0,
+                "o",
+                markerfacecolor="white",
+                markeredgecolor=color,
+                markersize=6,
+                zorder=6,
+                label="velocity reversals (Coulomb friction flips)",
+            )
 
 
 def _phase_label(ax: Axes, phase: Phase, color: str, narrow: bool) -> None:
