@@ -38,6 +38,12 @@ PLANS = {
         "picture_runs": [("kelly", 12, 50, "linear"), ("course", 4, 100, "analytic")],
         "degrees": [1, 2, 3, 4, 5],
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
+        "friction": {
+            "repeats": 3,
+            "meshes": [50, 100, 200, 400],
+            "smoothings": [0.1, 0.03, 0.01, 0.003, 0.001],
+            "uniform": True,
+        },
     },
     "quick": {
         "repeats": 3,
@@ -51,6 +57,12 @@ PLANS = {
         "picture_runs": [("kelly", 2, 40, "linear")],
         "degrees": [2, 3, 4],
         "accuracy_meshes": [20, 40, 80, 160],
+        "friction_suite": {
+            "repeats": 1,
+            "meshes": [100],
+            "smoothings": [0.1, 0.01, 0.001],
+            "uniform": False,
+        },
     },
 }
 
@@ -60,15 +72,53 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a smaller plan (about a minute)")
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
+    parser.add_argument(
+        "--suite",
+        choices=tuple(SUITES),
+        help="run this suite alone and write <suite>.json and <suite>.md (results.* untouched)",
+    )
     args = parser.parse_args(argv)
     mode = "quick" if args.quick else "full"
+    if args.suite:
+        return run_suite(args.suite, mode, args.out)
     results = run_plan(mode, PLANS[mode])
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
     from report import markdown
 
-    (args.out / "results.md").write_text(markdown(results))
+    text = markdown(results)
+    if results.get("friction"):
+        import friction_suite
+
+        text += "\n" + friction_suite.markdown(results["friction"])
+    (args.out / "results.md").write_text(text)
     print(f"wrote {args.out / 'results.md'} and results.json in {results['seconds']:.0f} s")
+    return 0
+
+
+SUITES = {"friction": "friction_suite"}
+"""Suites that run alone (``--suite``): their module, with a function of the suite's name and
+``markdown``; their settings are the plan's entry of the suite's name (quick:
+``<name>_suite``, kept out of the quick plan itself)."""
+
+
+def run_suite(name: str, mode: str, out: Path) -> int:
+    """One suite alone: ``<name>.json`` and ``<name>.md`` in ``out``."""
+    import importlib
+
+    module = importlib.import_module(SUITES[name])
+    settings = PLANS[mode].get(name) or PLANS[mode][f"{name}_suite"]
+    begin = time.perf_counter()
+    result = {"mode": mode, "machine": _machine(), name: getattr(module, name)(**settings)}
+    result["seconds"] = time.perf_counter() - begin
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1, default=float) + "\n")
+    load = ", ".join(f"{x:.2f}" for x in result["machine"]["load_average"])
+    head = (
+        f"# cartpend_ocp {name} benchmark ({mode} mode, {result['seconds']:.0f} s, load {load})\n\n"
+    )
+    (out / f"{name}.md").write_text(head + module.markdown(result[name]))
+    print(f"wrote {out / name}.md and {name}.json in {result['seconds']:.0f} s")
     return 0
 
 
@@ -109,6 +159,10 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         "parallel_capacity": suites.parallel_capacity,
         "accuracy": lambda: suites.accuracy(plan["degrees"], plan["accuracy_meshes"]),
     }
+    if "friction" in plan:  # the full plan only (the quick one runs it with --suite)
+        import friction_suite
+
+        steps["friction"] = lambda: friction_suite.friction(**plan["friction"])
     for name, step in steps.items():
         started = time.perf_counter()
         out[name] = step()

@@ -22,6 +22,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from cartpend_ocp.check.reversals import Reversal, find_reversals
 from cartpend_ocp.check.verification import Tolerances, Verification, verify
 from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
 from cartpend_ocp.physics.obstacles import Box, Circle
@@ -51,6 +52,7 @@ __all__ = [
     "Circle",
     "Friction",
     "Iterate",
+    "Reversal",
     "Scenario",
     "ScenarioError",
     "Solution",
@@ -59,6 +61,7 @@ __all__ = [
     "Verification",
     "analytic_trajectory",
     "check_feasibility",
+    "find_reversals",
     "load_scenario",
     "parse_scenario",
     "simulate",

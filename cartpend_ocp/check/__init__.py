@@ -3,7 +3,8 @@
 - :mod:`~cartpend_ocp.check.verification`: :func:`verify` (interval defects by CVODES, limits and
   clearance on a dense grid), :class:`Tolerances`, :class:`Verification`;
 - :mod:`~cartpend_ocp.check.diagnosis`: what stays violated, ranked, in words;
-- :mod:`~cartpend_ocp.check.figures`: a trajectory's figures and objective, side by side.
+- :mod:`~cartpend_ocp.check.figures`: a trajectory's figures and objective, side by side;
+- :mod:`~cartpend_ocp.check.reversals`: velocity reversals, where Coulomb friction flips.
 """
 
 from cartpend_ocp.check.diagnosis import diagnose

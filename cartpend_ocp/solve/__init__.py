@@ -7,6 +7,9 @@
 - :mod:`~cartpend_ocp.solve.guess`: warm starts as trajectories;
 - :mod:`~cartpend_ocp.solve.ladder`: coarse meshes first;
 - :mod:`~cartpend_ocp.solve.refine`: intervals that fail the dense check split;
+- :mod:`~cartpend_ocp.solve.friction`: plans with Coulomb friction (eased solves, then
+  :mod:`~cartpend_ocp.solve.phase_mesh` and :mod:`~cartpend_ocp.solve.grading`: a mesh cut at
+  the reversals, solved by :mod:`~cartpend_ocp.solve.phases`);
 - :mod:`~cartpend_ocp.solve.continuation`: the attempts until one is verified;
 - :mod:`~cartpend_ocp.solve.chains`: neighbour chains of a sweep;
 - :mod:`~cartpend_ocp.solve.summary`: the body of ``summary.json``.

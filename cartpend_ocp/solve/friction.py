@@ -196,7 +196,7 @@ def _onwards(progress: _Progress, context: SolveContext) -> FrictionPlan:
         progress.add(label, current, time.perf_counter() - began, smoothing)
         if not converged(current):
             return _plan(progress, None)
-    return _plan(progress, follow_reversals(progress, current, context))
+    return _plan(progress, _follow(progress, current, context))
 
 
 def _smoothing_step(scenario: Scenario, previous: Solution, context: SolveContext) -> Solution:
@@ -206,8 +206,18 @@ def _smoothing_step(scenario: Scenario, previous: Solution, context: SolveContex
 
 
 def follow_reversals(
-    progress: _Progress, solution: Solution, context: SolveContext
-) -> Layout | None:
+    scenario: Scenario, solution: Solution, name: str, context: SolveContext
+) -> FrictionPlan:
+    """The phase rounds alone, from ``solution`` (converged, at any smoothing, on any mesh).
+
+    As :func:`solve_with_friction` ends; the result's totals are the rounds' own.
+    """
+    progress = _Progress(scenario, name, [], [], [])
+    layout = _follow(progress, solution, context)
+    return _plan(progress, layout) if progress.solves else FrictionPlan(None)
+
+
+def _follow(progress: _Progress, solution: Solution, context: SolveContext) -> Layout | None:
     """Phase solves at the scenario's smoothing, until one is verified.
 
     Each designed from the last converged solution's reversals, the failing intervals of

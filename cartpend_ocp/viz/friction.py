@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import matplotlib as mpl
 import numpy as np
@@ -33,11 +32,14 @@ from cartpend_ocp.viz.style import (
     trajectory_style,
     unique_legend,
 )
+from cartpend_ocp.viz.time_series import frame_panel
 
 JOINT_COLORS = {"cart": "#2a9d3f", "pendulum": "#8e44ad"}
 """Colours of each joint's reversal marks and friction curves."""
 AT_NODE = 1e-9
 """A reversal within this [s] of a mesh node is drawn as sitting on it."""
+UNITS = ("m/s", "rad/s", "N", "mN m")
+"""Units of the velocity and friction panels, row by row."""
 
 
 def plot_friction(
@@ -69,8 +71,14 @@ def plot_friction(
     with mpl.rc_context(RC):
         figure = new_figure(12, 9.5)
         axes = figure.subplots(3, 2, sharex=True)
-        for index, trajectory in enumerate(trajectories):
-            _draw_friction(axes, scenario, trajectory, trajectory_style(trajectory, index))
+        styles = [trajectory_style(t, k) for k, t in enumerate(trajectories)]
+        shown = [_friction_series(scenario, t) for t in trajectories]
+        for (t, values), style in zip(shown, styles, strict=True):
+            for ax, series in zip(axes[:2].ravel(), values, strict=True):
+                ax.plot(t, series, **style)
+        for k, (ax, unit) in enumerate(zip(axes[:2].ravel(), UNITS, strict=True)):
+            others = [(v[k], style) for (_, v), style in zip(shown[1:], styles[1:], strict=True)]
+            frame_panel(ax, shown[0][1][k], others, unit=unit)
         for column, joint in enumerate(("cart", "pendulum")):
             _mark_reversals(axes[:2, column], first, [r for r in found if r.joint == joint], joint)
         _draw_mesh(axes[2], first, np.asarray(defects, dtype=float), found)
@@ -81,17 +89,15 @@ def plot_friction(
         return save(figure, path)
 
 
-def _draw_friction(
-    axes: np.ndarray, scenario: Scenario, trajectory: Trajectory, style: dict[str, Any]
-) -> None:
-    """Velocities (top row) and friction (middle row) of one trajectory."""
+def _friction_series(
+    scenario: Scenario, trajectory: Trajectory
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Dense times and ``dx``, ``dtheta``, ``B_c(dx)`` [N], ``B_p(dtheta)`` [mN m] there."""
     t = dense_times(trajectory)
     states = trajectory.state_at(t)
     friction = scenario.model.to_model().friction
-    axes[0, 0].plot(t, states[:, 2], **style)
-    axes[0, 1].plot(t, states[:, 3], **style)
-    axes[1, 0].plot(t, friction.cart(states[:, 2]), **style)
-    axes[1, 1].plot(t, 1000 * friction.pendulum(states[:, 3]), **style)
+    dx, dtheta = states[:, 2], states[:, 3]
+    return t, [dx, dtheta, friction.cart(dx), 1000 * friction.pendulum(dtheta)]
 
 
 def _mark_reversals(

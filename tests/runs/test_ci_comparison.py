@@ -2,9 +2,11 @@
 
 The shipped scenarios (``configs/*.yaml``) are solved through the command line
 (``cartpend-ocp batch``, two workers) into ``REPORT_DIR/runs``; ``REPORT_DIR/report.md`` holds
-the table and the pictures. ``REPORT_DIR`` is ``$CARTPEND_REPORT_DIR`` or ``report/`` at the
-repository root. The report is written before anything is asserted, so a failing CI run
-leaves the evidence behind.
+the table and the pictures. The frictionless ones must give what they gave before plans with
+friction landed (``frictionless_reference.json``); the friction ones must verify, also by an
+independent RK4 re-integration of their ``trajectory.csv``. ``REPORT_DIR`` is
+``$CARTPEND_REPORT_DIR`` or ``report/`` at the repository root. The report is written before
+anything is asserted, so a failing CI run leaves the evidence behind.
 """
 
 from __future__ import annotations
@@ -16,16 +18,22 @@ import re
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
+from friction_support import rk4_defects
 from pictures_support import ROOT, assert_real_image
 
+from cartpend_ocp.check.reversals import friction_joints
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES as TOL
 from cartpend_ocp.cli.main import main
+from cartpend_ocp.physics.trajectory import Trajectory
 from cartpend_ocp.runs.report import limit_excess, write_report
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.scenario.names import safe_name
 
 SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
+WITH_COULOMB = [f for f in SHIPPED if friction_joints(load_scenario(f))]
+REFERENCE = json.loads((Path(__file__).parent / "frictionless_reference.json").read_text())
 LIMIT_TOLERANCE = {"rail": TOL.rail, "clearance": TOL.clearance, "force": TOL.force}
 """Excess over a limit still counted as within it: the verification's own tolerances."""
 
@@ -95,6 +103,41 @@ def test_analytic_violations_reported_as_numbers(runs, config):
         assert not analytic["feasible"], f"feasible although {over} exceeded"
 
 
+@pytest.mark.parametrize("stem", sorted(k for k in REFERENCE if not k.startswith("_")))
+def test_frictionless_results_are_what_they_were(runs, stem):
+    """Status, objective (1e-6 relative) and Ipopt iterations as before friction plans landed."""
+    summary, before = summary_of(runs, stem), REFERENCE[stem]
+    assert summary["friction"] is None
+    assert summary["status"] == before["status"]
+    assert summary["objective"] == pytest.approx(before["objective"], rel=1e-6)
+    assert summary["iterations"] == before["iterations"]
+
+
+def test_the_friction_scenarios_are_shipped():
+    assert {f.stem for f in WITH_COULOMB} >= {
+        "friction_swingup",
+        "friction_course",
+        "friction_window_stiff",
+    }
+
+
+@pytest.mark.parametrize("config", WITH_COULOMB, ids=lambda p: p.stem)
+def test_friction_plans_reach_the_tolerance_on_reversal_phases(runs, config):
+    """Verified; an independent RK4 agrees; the mesh was cut at reversals, pinned there."""
+    summary = summary_of(runs, config.stem)
+    scenario = load_scenario(runs[config.stem] / "config.yaml")
+    trajectory = Trajectory.read_csv(runs[config.stem] / "trajectory.csv")
+    assert summary["status"] == "solved", summary.get("message")
+    assert np.max(rk4_defects(scenario, trajectory)) <= 1.2 * TOL.defect
+    assert trajectory.t.size - 1 <= 4 * scenario.ocp.intervals
+    block = summary["friction"]
+    assert block["mesh"] == "reversals" and sum(block["phases"]) == trajectory.t.size - 1
+    nodes = np.cumsum(block["phases"])[:-1]
+    for node, cut in zip(nodes, block["cuts"], strict=True):
+        assert trajectory.states[node, 2 if cut["joint"] == "cart" else 3] == 0.0
+    assert (runs[config.stem] / "plots" / "friction.png").exists()
+
+
 def test_report_has_two_rows_per_scenario_and_real_pictures(runs):
     text = (report_dir() / "report.md").read_text()
     for stem in runs:
@@ -102,6 +145,6 @@ def test_report_has_two_rows_per_scenario_and_real_pictures(runs):
         rows = [line for line in text.splitlines() if line.startswith(f"| {name} |")]
         assert [row.split(" | ")[1] for row in rows] == ["optimal", "analytic"], name
     links = re.findall(r"!\[[^]]*\]\(([^)]+\.png)\)", text)
-    assert len(links) == 3 * len(runs)
+    assert len(links) == 3 * len(runs) + len(WITH_COULOMB)  # friction.png for those
     for link in links:
         assert_real_image(report_dir() / link)
