@@ -21,8 +21,9 @@ SECONDS = 60
 """Most a notebook may take at the small settings (generous on a loaded 2-core machine)."""
 
 
-def test_there_are_three_notebooks():
-    assert len(NOTEBOOKS) == 3
+def test_there_are_four_notebooks():
+    assert len(NOTEBOOKS) == 4
+    assert NOTEBOOKS[-1].name == "05_friction.ipynb"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

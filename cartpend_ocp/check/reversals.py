@@ -122,11 +122,13 @@ def _crossings(
 
 
 def _filled_signs(velocity: np.ndarray) -> np.ndarray:
-    """Signs of ``velocity``, each exact 0 replaced by the last nonzero sign before it.
+    """Signs of ``velocity``, each 0 replaced by the last nonzero sign before it.
 
-    Zeros before the first nonzero sign take that sign.
+    A velocity within :data:`AT_REST` of 0 counts as 0 (a pinned node or an end at rest,
+    evaluated on a polynomial, is 0 only to rounding). Zeros before the first nonzero sign
+    take that sign.
     """
-    sign = np.sign(velocity)
+    sign = np.where(np.abs(velocity) <= AT_REST, 0.0, np.sign(velocity))
     nonzero = np.flatnonzero(sign)
     if nonzero.size == 0:
         return sign

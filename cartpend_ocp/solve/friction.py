@@ -130,8 +130,8 @@ class _Progress:
         status = solution.status
         if smoothing != self.own and converged(solution):
             status = "converged"
-        records = list(attempts) if attempts is not None else [Attempt.of(label, solution, 0.0)]
-        records[-1] = replace(records[-1], status=status, seconds=seconds)
+        records = list(attempts or [Attempt.of(label, solution, seconds)])
+        records[-1] = replace(records[-1], status=status)
         self.solves.append((label, solution, smoothing))
         self.attempts.extend(records)
         self.rounds.append(_round(label, solution, seconds, phases, status, smoothing))

@@ -125,6 +125,7 @@ def _draw_mesh(
     lengths = 1000 * np.diff(t)
     axes[0].stairs(lengths, t, color="0.25", linewidth=1.2, label="mesh interval")
     axes[0].set_yscale("log")
+    axes[0].set_ylim(0.5 * lengths.min(), 2.0 * lengths.max())  # a uniform mesh: a flat line
     middles = 0.5 * (t[1:] + t[:-1])
     tolerance = DEFAULT_TOLERANCES.defect
     bad = defects > tolerance
