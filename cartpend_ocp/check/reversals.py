@@ -69,19 +69,25 @@ def friction_joints(scenario: Scenario) -> tuple[str, ...]:
     return tuple(name for name, coulomb in joints if coulomb > 0.0)
 
 
-def find_reversals(scenario: Scenario, trajectory: Trajectory) -> tuple[Reversal, ...]:
+def find_reversals(
+    scenario: Scenario, trajectory: Trajectory, times: np.ndarray | None = None
+) -> tuple[Reversal, ...]:
     """Every sign change of ``dx`` and ``dtheta`` on the trajectory's interpolant, in time order.
 
-    Sampled :data:`SAMPLES_PER_INTERVAL` times per interval, each crossing located by linear
-    interpolation between the two samples around it (the layer sized from the slope there).
+    Sampled at ``times`` (K,) [s], the nodes among them (default: :data:`SAMPLES_PER_INTERVAL`
+    times per interval), each crossing located by linear interpolation between the two
+    samples around it (the layer sized from the slope there).
     Only the joints with Coulomb friction are looked at; a start or goal at rest counts as
     a one-sided reversal. A sample exactly at 0 (a node where the velocity is held at 0)
     takes the sign before it, so that the crossing is found once, at the zero.
     """
-    times = _sample_times(trajectory.t)
+    joints = friction_joints(scenario)
+    if not joints:
+        return ()
+    times = _sample_times(trajectory.t) if times is None else np.asarray(times, dtype=float)
     states = trajectory.state_at(times)
     found = []
-    for joint in friction_joints(scenario):
+    for joint in joints:
         column = VELOCITY_COLUMNS[joint]
         found += _crossings(scenario, joint, times, states[:, column])
         found += _rests(scenario, joint, trajectory, times, states[:, column])

@@ -65,7 +65,7 @@ def plot_friction(
     interval lengths [ms] and the interval defects, against time [s].
     """
     first = trajectories[0]
-    found = find_reversals(scenario, first)
+    found = find_reversals(scenario, first, dense_times(first))  # the pictures' own samples
     if defects is None:
         defects = interval_defects(scenario.model.to_model(), first)
     with mpl.rc_context(RC):

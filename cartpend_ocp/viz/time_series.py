@@ -262,7 +262,7 @@ def _mark_reversals(
 
     On the ``dx`` and ``dtheta`` panels, for the joints with Coulomb friction only.
     """
-    for reversal in find_reversals(scenario, trajectory):
+    for reversal in find_reversals(scenario, trajectory, dense_times(trajectory)):
         if reversal.interior:
             axes[VELOCITY_COLUMNS[reversal.joint]].plot(
                 reversal.time,
