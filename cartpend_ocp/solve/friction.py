@@ -177,7 +177,9 @@ def from_eased(
     continues after its ladder; ``solution``'s own solve is counted in the totals.
     """
     smoothing = eased(scenario).model.friction.smoothing
-    progress = _Progress(scenario, name, [(name, solution, smoothing)], [], [])
+    seconds = solution.solve_seconds + solution.build_seconds
+    first = _round(_at(name, smoothing, scenario), solution, seconds, 1, "converged", smoothing)
+    progress = _Progress(scenario, name, [(name, solution, smoothing)], [], [first])
     return _onwards(progress, context)
 
 
