@@ -9,10 +9,11 @@ it, and reusing it with each run warm-started from its neighbour in the sweep,
 per structure, and those with ``--warm-start neighbour``; and on a local Dask cluster), what
 drawing each run's pictures adds to a batch, the machine's own ceiling for two workers, and
 the least solve time reaching a verified interval defect below 1e-6 per collocation degree,
-the tracking suite, and the re-plan latency per slider step of notebook 7 (``explore``).
+the tracking suite, the re-plan latency per slider step of notebook 7 (``explore``) and, in the
+full plan, plans with friction against their frictionless twins (``friction``).
 Writes ``results.json`` and ``results.md`` (default: beside this file). ``--suite NAME`` runs
-one suite alone (``NAME_suite.py``: tracking, explore, or the identification's benchmark,
-``identify``) into ``NAME.json`` and ``NAME.md``.
+one suite alone (``NAME_suite.py``: tracking, explore, friction, or the identification's
+benchmark, ``identify``) into ``NAME.json`` and ``NAME.md``.
 """
 
 from __future__ import annotations
@@ -43,6 +44,12 @@ PLANS = {
         "accuracy_meshes": [10, 20, 40, 80, 160, 320, 640],
         "tracking": {"runs": 200, "seed": 12345, "repeats": 3, "friction": True},
         "explore": {"quick": False},
+        "friction": {
+            "repeats": 3,
+            "meshes": [50, 100, 200, 400],
+            "smoothings": [0.1, 0.03, 0.01, 0.003, 0.001],
+            "uniform": True,
+        },
     },
     "quick": {
         "repeats": 3,
@@ -58,11 +65,22 @@ PLANS = {
         "accuracy_meshes": [20, 40, 80, 160],
         "tracking": {"runs": 20, "seed": 12345, "repeats": 1, "friction": False},
         "explore": {"quick": True},
+        "friction": {
+            "repeats": 1,
+            "meshes": [100],
+            "smoothings": [0.1, 0.01, 0.001],
+            "uniform": False,
+        },
     },
 }
 
 
-SUITES = {"tracking": "tracking", "explore": "explore", "identify": "identification"}
+SUITES = {
+    "tracking": "tracking",
+    "explore": "explore",
+    "friction": "friction",
+    "identify": "identification",
+}
 """The suites ``--suite`` runs alone: name -> the measuring function of ``<name>_suite.py``."""
 
 
@@ -85,7 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     (args.out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
     from report import markdown
 
-    (args.out / "results.md").write_text(markdown(results))
+    text = markdown(results)
+    if results.get("friction"):
+        import friction_suite
+
+        text += "\n" + friction_suite.markdown(results["friction"])
+    (args.out / "results.md").write_text(text)
     print(f"wrote {args.out / 'results.md'} and results.json in {results['seconds']:.0f} s")
     return 0
 
@@ -151,6 +174,10 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
         "tracking": lambda: tracking_suite.tracking(**plan["tracking"]),
         "explore": lambda: explore_suite.explore(**plan["explore"]),
     }
+    if mode == "full":  # the quick plan runs friction only with --suite
+        import friction_suite
+
+        steps["friction"] = lambda: friction_suite.friction(**plan["friction"])
     for name, step in steps.items():
         started = time.perf_counter()
         out[name] = step()

@@ -27,6 +27,8 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _API = {
+    "Reversal": "cartpend_ocp.check.reversals",
+    "find_reversals": "cartpend_ocp.check.reversals",
     "Tolerances": "cartpend_ocp.check.verification",
     "Verification": "cartpend_ocp.check.verification",
     "verify": "cartpend_ocp.check.verification",
@@ -62,6 +64,7 @@ _API = {
 caught by the command line rather than shown as a traceback."""
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported
+    from cartpend_ocp.check.reversals import Reversal, find_reversals
     from cartpend_ocp.check.verification import Tolerances, Verification, verify
     from cartpend_ocp.physics.model import STATE_NAMES, CartPendulum, Friction
     from cartpend_ocp.physics.obstacles import Box, Circle
@@ -92,12 +95,14 @@ __all__ = [
     "Circle",
     "complete_trajectory",
     "CompleteSolution",
+    "find_reversals",
     "Friction",
     "Iterate",
     "load_run",
     "load_scenario",
     "parse_scenario",
     "plot_run",
+    "Reversal",
     "run_batch",
     "Scenario",
     "ScenarioError",

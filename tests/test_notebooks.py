@@ -31,8 +31,9 @@ SECONDS = 60
 
 
 def test_there_are_the_notebooks():
-    assert {path.name for path in NOTEBOOKS} >= {"06_identification.ipynb", "07_explore.ipynb"}
-    assert len(NOTEBOOKS) == 6
+    names = {path.name for path in NOTEBOOKS}
+    assert names >= {"05_friction.ipynb", "06_identification.ipynb", "07_explore.ipynb"}
+    assert len(NOTEBOOKS) == 7
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
