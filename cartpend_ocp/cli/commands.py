@@ -8,6 +8,8 @@ Each command takes the parsed arguments and returns an exit code; bad input is r
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import json
 import os
 import sys
@@ -81,12 +83,19 @@ def solve_into(
     """Produce the run of ``scenario`` in this process and commit it to ``out/<name>``.
 
     Nothing is left behind on failure. Without ``overwrite`` an existing run raises
-    :class:`BadInputError` (it may have appeared while solving).
+    :class:`BadInputError` (it may have appeared while solving). With ``solver.starts`` > 1
+    the starts are solved on a pool of worker processes (:func:`~cartpend_ocp.solve.starts.
+    start_pool`) that lives for this run.
     """
+    from cartpend_ocp.solve.api import solve_scenario
+    from cartpend_ocp.solve.starts import start_pool
+
     name = safe_name(scenario.name)
     stage = stage_dir(out, name)
     try:
-        summary = produce_run(scenario, stage, plots=plots)
+        with start_pool(scenario) or contextlib.nullcontext() as pool:
+            solve = functools.partial(solve_scenario, executor=pool)
+            summary = produce_run(scenario, stage, solve_fn=solve, plots=plots)
         return commit(stage, out / name, replace=overwrite), summary
     except FileExistsError:
         discard(stage)

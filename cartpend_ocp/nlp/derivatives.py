@@ -71,7 +71,7 @@ class Scatter:
 
 def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     """``grad_f``, ``jac_g`` and ``hess_lag`` of the problem's NLP, assembled per interval."""
-    local = _local_derivatives(problem.interval)
+    local = local_derivatives(problem.interval)
     w, p = problem.nlp["x"], problem.nlp["p"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", problem.nlp["g"].sparsity())
     z = problem.local_variables(w)
@@ -103,7 +103,7 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     }
 
 
-def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
+def local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
     """One interval's Jacobian, and its Lagrangian Hessian's lower triangle.
 
     Of the two exact Hessians, the symmetric one (``casadi.hessian``, star colouring) and the

@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -45,16 +46,23 @@ def cache_dir() -> Path:
     return Path(root) / "jit"
 
 
-def compiled_functions(problem: CollocationProblem) -> tuple[dict[str, ca.Function], str]:
+def compiled_functions(
+    problem: CollocationProblem,
+    derive: Callable[[Any], dict[str, ca.Function]] = derivative_functions,
+    flavour: str = "",
+) -> tuple[dict[str, ca.Function], str]:
     """The problem's derivative functions loaded from their compiled library, and its path.
 
     The library is the one the index names for the problem's structure (nothing derived or
-    generated), else built by :func:`compile_functions` and entered in the index.
+    generated), else built by :func:`compile_functions` and entered in the index. ``derive``
+    makes the functions of ``problem`` (by default Ipopt's, :func:`derivative_functions`); a
+    ``flavour`` names another set of them for the same structure (``"fatrop"``: the stage-wise
+    layout's, :mod:`cartpend_ocp.nlp.stagewise`).
     """
-    index = cache_dir() / "index" / f"{_index_key(problem.structure)}.json"
+    index = cache_dir() / "index" / f"{_index_key(problem.structure, flavour)}.json"
     entry = _read_index(index)
     if entry is None:
-        functions = derivative_functions(problem)
+        functions = derive(problem)
         library = compile_functions(list(functions.values()))
         names = {key: function.name() for key, function in functions.items()}
         entry = {"library": Path(library).name, "functions": names}
@@ -64,13 +72,43 @@ def compiled_functions(problem: CollocationProblem) -> tuple[dict[str, ca.Functi
     return loaded, library
 
 
-def _index_key(structure: Structure) -> str:
+def _index_key(structure: Structure, flavour: str = "") -> str:
     """What a structure's compiled code depends on, hashed.
 
-    The structure, CasADi's version, the compiler flags and the package's own sources.
+    The structure, CasADi's version, the compiler flags and the package's own sources (and the
+    ``flavour`` of the functions, when there is one).
     """
-    text = json.dumps([repr(structure), ca.__version__, COMPILE_FLAGS, _sources_digest()])
+    parts = [repr(structure), ca.__version__, COMPILE_FLAGS, _sources_digest()]
+    text = json.dumps(parts + [flavour] if flavour else parts)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def saved_solver_path(structure: Structure, options: dict[str, Any]) -> Path:
+    """Where a built solver of ``structure`` with ``options`` is kept (:func:`save_function`)."""
+    text = json.dumps([_index_key(structure, "solver"), options], sort_keys=True, default=str)
+    return cache_dir() / "solvers" / f"{hashlib.sha256(text.encode()).hexdigest()[:20]}.casadi"
+
+
+def save_function(function: ca.Function, path: Path) -> None:
+    """Serialise ``function`` to ``path`` atomically (a partial file is never visible)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, partial = tempfile.mkstemp(dir=path.parent, suffix=".partial")
+    os.close(handle)
+    try:
+        function.save(partial)
+        os.replace(partial, path)
+    finally:
+        Path(partial).unlink(missing_ok=True)
+
+
+def load_function(path: Path) -> ca.Function | None:
+    """The function serialised at ``path``, or None when there is none or it does not load."""
+    if not path.is_file():
+        return None
+    try:
+        return ca.Function.load(str(path))
+    except RuntimeError:  # unreadable, or a library it calls is gone: built again
+        return None
 
 
 @functools.cache

@@ -16,6 +16,10 @@ before the call has passed (Ipopt then returns ``User_Requested_Stop``).
 A warm start from a previous solution (primal and dual) needs Ipopt options of its own (bound
 pushes, a small initial barrier parameter: :data:`WARM_START_OPTIONS`), so it has its own
 solver in the cache.
+
+The backend ``fatrop`` (``solver.backend``) solves the same NLP laid out as stages
+(:mod:`cartpend_ocp.nlp.stagewise`); its solver takes and returns the same arguments, but has
+no iteration callback: its solves are not stopped at the deadline (only ``max_iter`` ends them).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import os
 import tempfile
 import time
 from collections import Counter, OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,6 +42,7 @@ import casadi as ca
 
 from cartpend_ocp.nlp.derivatives import derivative_functions
 from cartpend_ocp.nlp.jit import compiled_functions, compiler
+from cartpend_ocp.nlp.stagewise import StagewiseSolver, build_fatrop
 from cartpend_ocp.nlp.transcription import CollocationProblem, Structure
 
 WARM_START_OPTIONS = {
@@ -62,6 +68,8 @@ BLAS_LIBRARIES = (
 )
 """The OpenBLAS shipped with CasADi (MUMPS' dense kernels), by the name MUMPS links it under."""
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+BACKENDS = ("ipopt", "fatrop")
+"""The NLP solvers (``solver.backend``)."""
 """Environment variables that set OpenBLAS' thread count: when one is set it is obeyed."""
 
 
@@ -72,7 +80,8 @@ class BuiltSolver:
     Attributes
     ----------
     problem : the NLP it solves.
-    solver : the ``nlpsol`` Function.
+    solver : the ``nlpsol`` Function (Ipopt), or the stage-wise fatrop solver that takes and
+        returns the same arguments.
     log_path : Ipopt's output file (appended to by every solve).
     build_seconds : time spent building it [s].
     deadline : the iteration callback that stops a solve at a set time.
@@ -80,15 +89,25 @@ class BuiltSolver:
     """
 
     problem: CollocationProblem
-    solver: ca.Function
+    solver: ca.Function | StagewiseSolver
     log_path: str
     build_seconds: float
     deadline: Deadline
     compiled: str = ""
 
-    def __call__(self, until: float | None = None, **arguments: Any) -> dict[str, Any]:
-        """Solve with ``nlpsol`` arguments, stopping at ``time.perf_counter()`` ``until``."""
+    def __call__(
+        self,
+        until: float | None = None,
+        stop: Callable[[], bool] | None = None,
+        **arguments: Any,
+    ) -> dict[str, Any]:
+        """Solve with ``nlpsol`` arguments.
+
+        Stopping at ``time.perf_counter()`` ``until``, or at an iteration where ``stop()``
+        is true.
+        """
         self.deadline.until = float("inf") if until is None else until
+        self.deadline.stop = stop
         return self.solver(**arguments)
 
 
@@ -105,6 +124,8 @@ class Deadline(ca.Callback):
         self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
         self.until = float("inf")
         """``time.perf_counter()`` value [s] after which the solve stops."""
+        self.stop: Callable[[], bool] | None = None
+        """Asked at every iteration, when set: true stops the solve."""
         self.construct("deadline", {})
 
     def get_n_in(self) -> int:  # noqa: D102 - CasADi's callback protocol
@@ -123,7 +144,8 @@ class Deadline(ca.Callback):
         return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
 
     def eval(self, arg: list) -> list:  # noqa: D102
-        return [1 if time.perf_counter() > self.until else 0]
+        late = time.perf_counter() > self.until or (self.stop is not None and self.stop())
+        return [1 if late else 0]
 
 
 class SolverCache:
@@ -135,8 +157,9 @@ class SolverCache:
 
     Attributes
     ----------
-    builds : how many times each ``(structure, options, warm, jit)`` was built (a solver
-        dropped from the cache and built again counts twice).
+    builds : how many times each ``(structure, options, warm, jit)`` was built, with the
+        backend after them when it is not Ipopt (a solver dropped from the cache and built
+        again counts twice).
     """
 
     def __init__(self, size: int = 16) -> None:
@@ -160,14 +183,18 @@ class SolverCache:
         *,
         warm: bool = False,
         jit: bool = False,
+        backend: str = "ipopt",
     ) -> tuple[BuiltSolver, bool]:
         """The solver of ``problem`` with Ipopt options ``ipopt``; True if it was cached."""
         options = _options_key(ipopt)
-        key = (id(problem), options, warm, jit and compiler() is not None)
+        compiled = jit and compiler() is not None
+        flavour = () if backend == "ipopt" else (backend,)
+        key = (id(problem), options, warm, compiled, *flavour)
         cached = key in self._solvers and self._solvers[key].problem is problem
         if not cached:
-            self._solvers[key] = build_solver(problem, ipopt, warm=warm, jit=key[-1])
-            self.builds[(problem.structure, options, warm, key[-1])] += 1
+            built = build_solver(problem, ipopt, warm=warm, jit=compiled, backend=backend)
+            self._solvers[key] = built
+            self.builds[(problem.structure, options, warm, compiled, *flavour)] += 1
         self._solvers.move_to_end(key)
         for dropped in _trim(self._solvers, self.size):
             _remove(dropped.log_path)
@@ -193,21 +220,30 @@ def shared_cache() -> SolverCache:
 
 
 def build_solver(
-    problem: CollocationProblem, ipopt: dict[str, Any], *, warm: bool = False, jit: bool = False
+    problem: CollocationProblem,
+    ipopt: dict[str, Any],
+    *,
+    warm: bool = False,
+    jit: bool = False,
+    backend: str = "ipopt",
 ) -> BuiltSolver:
-    """Build an Ipopt solver for ``problem`` (see the module docstring)."""
+    """Build an Ipopt (or fatrop) solver for ``problem`` (see the module docstring)."""
     start = time.perf_counter()
     single_threaded_blas()
     log_path = _log_path()
     warm_options = WARM_START_OPTIONS if warm else {}
+    nlp = problem.nlp
+    deadline = Deadline(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
+    if backend == "fatrop":
+        solver, library = build_fatrop(problem, {**ipopt, **warm_options}, jit=jit)
+        seconds = time.perf_counter() - start
+        return BuiltSolver(problem, solver, log_path, seconds, deadline, library)
     options = {**LINEAR_SOLVER_OPTIONS, **ipopt, **warm_options, "output_file": log_path}
     library = ""
     if jit and compiler() is not None:
         functions, library = compiled_functions(problem)
     else:
         functions = derivative_functions(problem)
-    nlp = problem.nlp
-    deadline = Deadline(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
     settings = {
         "ipopt": options,
         "print_time": False,

@@ -299,6 +299,15 @@ class SolverConfig(Strict):
     time_budget: Annotated[PositiveFloat, sane(0.1, 1e5, "s")] = 120.0
     """wall time [s] for all attempts together (warm starts, homotopy, coarse mesh,
     refinement); each attempt is also capped by Ipopt's ``max_wall_time``"""
+    backend: Literal["ipopt", "fatrop"] = "ipopt"
+    """the NLP solver: ``ipopt`` (MUMPS on the whole KKT system), or ``fatrop``
+    (experimental: a Riccati recursion over the mesh intervals, the NLP laid out as stages;
+    ``tol``, ``max_iter`` and the options it shares with Ipopt are passed, its solves are not
+    stopped by the time budget, and it writes no log)"""
+    starts: Annotated[int, Field(ge=1, le=64, strict=True)] = 1
+    """how many different starts to solve (warm starts, time-scaled and mirrored variants,
+    the obstacle homotopy), the best verified one kept; 1: the requested warm start and the
+    fallbacks after it, one at a time"""
 
     @field_validator("ipopt")
     @classmethod

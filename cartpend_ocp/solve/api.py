@@ -11,6 +11,7 @@ refinement) until one is verified, all within one :class:`~cartpend_ocp.solve.co
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
 from dataclasses import replace
 from typing import Any
 
@@ -25,6 +26,7 @@ from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.solve.result import Iterate, Solution
 from cartpend_ocp.solve.single import guess_name, solve_from_neighbour
+from cartpend_ocp.solve.starts import solve_starts
 
 
 def solve_scenario(
@@ -36,6 +38,7 @@ def solve_scenario(
     continuation: bool = True,
     neighbour: Solution | Iterate | None = None,
     cache: SolverCache | None = None,
+    executor: Executor | None = None,
 ) -> Solution:
     """Plan the scenario's trajectory.
 
@@ -55,6 +58,9 @@ def solve_scenario(
         not verified gives way to the attempts from ``guess``.
     cache : where built solvers are kept and looked up (default: the process's shared
         cache, :func:`cartpend_ocp.nlp.solvers.shared_cache`).
+    executor : with ``solver.starts`` > 1 (and ``continuation``, no ``neighbour``), where
+        the starts after the first are solved (:mod:`cartpend_ocp.solve.starts`; e.g.
+        :func:`~cartpend_ocp.solve.starts.start_pool`); None: one after another here.
 
     Returns
     -------
@@ -72,6 +78,8 @@ def solve_scenario(
     if isinstance(neighbour, Solution):
         neighbour = neighbour.iterate
     context = SolveContext.start(scenario, cache=cache, tolerances=tolerances)
+    if continuation and scenario.solver.starts > 1 and neighbour is None:
+        return solve_starts(scenario, guess, context, executor)
     if continuation:
         return solve_with_continuation(scenario, guess, context, neighbour=neighbour)
     if neighbour is not None:

@@ -10,6 +10,7 @@ attempt, rung and refinement below it takes that context.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from cartpend_ocp.check.verification import DEFAULT_TOLERANCES, Tolerances
@@ -32,12 +33,16 @@ class Budget:
     per_attempt : seconds one attempt may take.
     started : ``time.perf_counter()`` at the start of the solve [s].
     attempts : attempts started so far.
+    stop : when set, asked before every attempt and at every Ipopt iteration: true ends
+        the solve as the budget's end does (:mod:`cartpend_ocp.solve.starts` cuts the starts
+        after the first this way).
     """
 
     total: float
     per_attempt: float
     started: float = field(default_factory=time.perf_counter)
     attempts: int = 0
+    stop: Callable[[], bool] | None = None
 
     @classmethod
     def of(cls, scenario: Scenario) -> Budget:
@@ -52,8 +57,9 @@ class Budget:
 
     @property
     def exhausted(self) -> bool:
-        """True when no further attempt may start (the first always may)."""
-        return self.attempts > 0 and self.left < LEAST_ATTEMPT
+        """True when no further attempt may start (the first always may), or :attr:`stop`."""
+        stopped = self.stop is not None and self.stop()
+        return stopped or (self.attempts > 0 and self.left < LEAST_ATTEMPT)
 
     def deadline(self) -> float:
         """The ``time.perf_counter()`` value [s] by which an attempt starting now must end.

@@ -108,6 +108,29 @@ def solve_with_continuation(
     return _failure(search)
 
 
+def attempt_from(
+    scenario: Scenario,
+    start: Trajectory,
+    name: str,
+    context: SolveContext,
+    meshes: tuple[int, ...] = (),
+) -> tuple[Solution | None, tuple[Attempt, ...]]:
+    """One attempt alone: from ``start`` by way of ``meshes``, refined on a dense failure.
+
+    Its solution (None when the budget left none) and its attempt records.
+    """
+    search = Search(scenario, context, [], [])
+    return _solve(search, name, scenario, start, meshes), tuple(search.attempts)
+
+
+def homotopy_alone(
+    scenario: Scenario, context: SolveContext
+) -> tuple[Solution | None, tuple[Attempt, ...]]:
+    """The obstacle homotopy alone (attempt 3), refined on a dense failure; and its records."""
+    search = Search(scenario, context, [], [])
+    return _homotopy(search), tuple(search.attempts)
+
+
 def _unreadable_file(scenario: Scenario, guess: Trajectory | str | None) -> Solution | None:
     """A failed solution when the warm start names a file that cannot be read, else None.
 

@@ -160,6 +160,18 @@ def pumping_guess(scenario: Scenario, samples: int = 401) -> Trajectory:
     return Trajectory(t, states, _cart_force(model, t, states), label="pumping")
 
 
+def mirrored_guess(scenario: Scenario, guess: Trajectory) -> Trajectory:
+    """``guess`` with the pendulum swung the other way about the start angle.
+
+    ``theta -> 2 theta_start - theta``, the cart's path kept; the force is what the cart's
+    equation of motion needs along the new path (frictionless).
+    """
+    theta0 = scenario.task.start.theta
+    states = guess.states * np.array([1.0, -1.0, 1.0, -1.0]) + np.array([0, 2 * theta0, 0, 0])
+    force = _cart_force(scenario.model.to_model(), guess.t, states)
+    return Trajectory(guess.t, states, force, label=f"{guess.label} mirrored")
+
+
 def _pass_amplitude(scenario: Scenario) -> float:
     """Swing amplitude [rad] that lifts the bob over every obstacle top below the rail."""
     length = scenario.model.rod_length

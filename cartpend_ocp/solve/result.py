@@ -39,6 +39,8 @@ class Solution:
     diagnosis : without a verified solution, the violated constraints of ``trajectory``
         ranked worst first, in words (:mod:`cartpend_ocp.check.diagnosis`), then hints.
     fractions : the mesh solved on, each interval's share of ``final_time`` (N,).
+    starts : with ``solver.starts`` > 1, one record per start solved (name, status,
+        iterations, seconds, objective), in the order they were planned; else empty.
     """
 
     status: str
@@ -57,6 +59,7 @@ class Solution:
     attempts: tuple[Attempt, ...] = ()
     diagnosis: tuple[str, ...] = ()
     fractions: tuple[float, ...] = ()
+    starts: tuple[Attempt, ...] = ()
 
     @property
     def solved(self) -> bool:

@@ -10,6 +10,7 @@ the verification passed.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,6 +39,8 @@ STATUS_OF = {
 """The statuses of Ipopt's other returns (all else: ``failed``)."""
 OUT_OF_TIME = "User_Requested_Stop"
 """Ipopt's return when the solver's deadline stopped it."""
+SOLVER_NAMES = {"ipopt": "Ipopt", "fatrop": "fatrop"}
+"""How each ``solver.backend`` is named in messages."""
 
 
 def solve_problem(
@@ -68,21 +71,23 @@ def solve_problem(
         ``build_seconds`` is 0 for a cached solver, else the problem's and the solver's.
     """
     built = time.perf_counter()
-    warm, jit = iterate is not None, scenario.ocp.jit
-    entry, cached = context.cache.solver(problem, ipopt_options(scenario), warm=warm, jit=jit)
+    warm, jit, backend = iterate is not None, scenario.ocp.jit, scenario.solver.backend
+    options = ipopt_options(scenario)
+    entry, cached = context.cache.solver(problem, options, warm=warm, jit=jit, backend=backend)
     build_seconds = 0.0 if cached else problem.build_seconds + time.perf_counter() - built
     start = iterate.arguments() if iterate else {"x0": _start(problem, scenario, guess)}
     offset = log_size(entry.log_path)
     parameters = scenario_parameters(scenario)
     until = context.budget.deadline()
     begin = time.perf_counter()
-    result = entry(until, p=parameters, **start, **problem.bounds(scenario))
+    stop = context.budget.stop
+    result = entry(until, stop, p=parameters, **start, **problem.bounds(scenario))
     solve_seconds = time.perf_counter() - begin
     stats = _plain(entry.solver.stats())
     variables = problem.split(np.asarray(result["x"]).ravel())
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, context.tolerances)
-    status, message = _status(stats, check)
+    status, message = _status(stats, check, SOLVER_NAMES[backend])
     return Solution(
         status=status,
         message=message,
@@ -122,18 +127,35 @@ def optimal_trajectory(problem: CollocationProblem, v: Variables) -> Trajectory:
     s = problem.structure
     N, d = s.intervals, s.degree
     t = problem.node_times(v.T)
-    h = np.diff(t)
     taus = np.concatenate([[0.0], s.tau])
     coeffs = np.stack([np.hstack([v.X[:, [k]], v.Xc[:, k * d : (k + 1) * d]]) for k in range(N)])
-
-    def sampler(times: np.ndarray) -> np.ndarray:
-        times = np.asarray(times, dtype=float)
-        k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, N - 1)
-        basis = lagrange_basis(taus, (times - t[k]) / h[k])  # (K, d+1)
-        return np.einsum("kij,kj->ki", coeffs[k], basis)
-
     force = np.append(v.U, v.U[-1])
+    sampler = CollocationSampler(t, taus, coeffs)
     return Trajectory(t, v.X.T, force, label="optimal", sampler=sampler)
+
+
+@dataclass(frozen=True, eq=False)
+class CollocationSampler:
+    """The collocation polynomial of a solution: states at any times (a picklable value).
+
+    Attributes
+    ----------
+    t : (N+1,) node times [s].
+    taus : (d+1,) the polynomial's points in [0, 1] (0 and the collocation points).
+    coeffs : (N, 4, d+1) each interval's states at those points.
+    """
+
+    t: np.ndarray
+    taus: np.ndarray
+    coeffs: np.ndarray
+
+    def __call__(self, times: np.ndarray) -> np.ndarray:
+        """States (K, 4) at ``times`` (K,) [s]."""
+        times = np.asarray(times, dtype=float)
+        t, N = self.t, self.coeffs.shape[0]
+        k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, N - 1)
+        basis = lagrange_basis(self.taus, (times - t[k]) / (t[k + 1] - t[k]))  # (K, d+1)
+        return np.einsum("kij,kj->ki", self.coeffs[k], basis)
 
 
 def converged(solution: Solution) -> bool:
@@ -141,15 +163,16 @@ def converged(solution: Solution) -> bool:
     return str(solution.stats.get("return_status", "")) in CONVERGED
 
 
-def _status(stats: dict[str, Any], check: Verification) -> tuple[str, str]:
+def _status(stats: dict[str, Any], check: Verification, name: str = "Ipopt") -> tuple[str, str]:
     ipopt = str(stats.get("return_status", "unknown"))
     if ipopt in CONVERGED:
         if check.passed:
-            return "solved", f"Ipopt: {ipopt}; verified (max defect {check.max_defect:.2g})"
-        return "failed", f"Ipopt: {ipopt}, but verification failed: " + "; ".join(check.problems)
+            return "solved", f"{name}: {ipopt}; verified (max defect {check.max_defect:.2g})"
+        problems = "; ".join(check.problems)
+        return "failed", f"{name}: {ipopt}, but verification failed: {problems}"
     if ipopt == OUT_OF_TIME:
-        return "failed", "Ipopt was stopped: the attempt's share of the time budget was used up"
-    return STATUS_OF.get(ipopt, "failed"), f"Ipopt: {ipopt}"
+        return "failed", f"{name} was stopped: the attempt's share of the time budget was used up"
+    return STATUS_OF.get(ipopt, "failed"), f"{name}: {ipopt}"
 
 
 def ipopt_options(scenario: Scenario) -> dict[str, Any]:

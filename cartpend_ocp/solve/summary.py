@@ -40,6 +40,7 @@ def summarise(scenario: Scenario, solution: Solution, analytic: Any) -> dict[str
         "warm_start": solution.warm_start,
         "mesh": mesh_summary(scenario, solution),
         "attempts": [a.as_dict() for a in solution.attempts],
+        "starts": [a.as_dict() for a in solution.starts],
         "diagnosis": list(solution.diagnosis),
         "max_abs_force": check.max_abs_force if check else None,
         "min_clearance": check.min_clearance if check else None,
