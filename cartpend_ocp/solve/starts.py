@@ -55,7 +55,7 @@ TIME_SCALES = (0.7, 1.4, 0.5, 2.0)
 """Factors on the nominal duration of the time-scaled starts, in the order they are tried."""
 SAME = 1e-9
 """Objectives within this relative difference count as equal (the earlier start is kept)."""
-PATIENCE = 2.0
+PATIENCE = 1.5
 """Once the first start is verified, the others must end by this multiple of its wall time,
 counted from the beginning of the solve (measured in ``benchmarks/README.md``)."""
 
