@@ -26,10 +26,10 @@ NOTES = """How it is measured:
   the meshes and the iterations of all of them. Rows `course-direct` are the same course in one
   Ipopt solve on its own mesh (`coarse_meshes: []`), as are the warm-start comparisons, so
   that the warm starts compare like with like.
-- The baseline is `benchmarks/baseline_opti.py` as written (Opti with MX, one `subject_to` per
-  collocation point, no expansion), run in this process: it includes Opti's lazy
-  construction of the derivatives in its solve, so an expert's Opti (expanded, simple bounds
-  detected) or SX `nlpsol` is much closer (benchmarks/README.md).
+- The headline compares the package with hand-written CasADi as an expert writes it
+  (`benchmarks/peers/`: Opti with MX; Opti expanded with `detect_simple_bounds`; SX symbols and
+  `nlpsol`; one SX interval function mapped over the mesh), each tool in fresh processes and
+  timed the same way (`benchmarks/peers/protocol.py`).
 - Build and solve against N run in a fresh process per N, so peak memory is that run's own.
 - Throughput uses persistent worker processes (multiprocessing), rebuilding the solver per
   run, reusing it, or reusing it with each run warm-started from its neighbour in the sweep;
@@ -153,43 +153,10 @@ def _warm(r: dict[str, Any], case: str) -> dict[str, Any] | None:
 
 
 def headline(r: dict[str, Any]) -> str:
-    """Kelly N = 100: baseline vs ours, JIT, re-solve; the course's warm start."""
-    base, ours = r["baseline"], _kelly(r)
-    jit = next((j for j in r["jit"] if j.get("intervals") == 100), {"skipped": "not run"})
-    rows = [
-        [
-            "Opti/MX baseline (plain)",
-            _spread(base["build_seconds"]),
-            _spread(base["solve_seconds"]),
-            _spread(base["total_seconds"]),
-            base["iterations"],
-            "1",
-        ]
-    ]
-    if ours:
-        rows.append(_ours_row("cartpend_ocp (cold build)", ours, base))
-    if "skipped" not in jit:
-        rows.append(_ours_row("cartpend_ocp, ocp.jit (library cached)", jit, base))
-        rows.append(["  first JIT build (compiles)", _spread(jit["first_build_seconds"]), "", ""])
-    kelly = _warm(r, "kelly")
-    if kelly:
-        n = kelly["neighbour"]
-        rows.append(["re-solve from a neighbour", "0 (built)", _spread(n["solve_seconds"]), ""])
-        rows[-1] += [n["iterations"], ""]
-    header = ["Kelly swing-up, N=100, Radau d=3", "build ms", "solve ms", "total ms", "iter"]
-    return _table([*header, "speed-up"], rows)
+    """Kelly against the hand-written peers, one table per mesh (:mod:`peers.compare`)."""
+    from peers.compare import markdown as peers_markdown
 
-
-def _ours_row(label: str, ours: dict[str, Any], base: dict[str, Any]) -> list[Any]:
-    speedup = _median(base["total_seconds"]) / _median(ours["total_seconds"])
-    return [
-        label,
-        _spread(ours["build_seconds"]),
-        _spread(ours["solve_seconds"]),
-        _spread(ours["total_seconds"]),
-        ours["iterations"],
-        f"{speedup:.2f}",
-    ]
+    return peers_markdown(r["peers"]) if r.get("peers") else "(not run)\n"
 
 
 SCALING_CASES = ("kelly", "course", "course_direct", "course_dual")
@@ -403,10 +370,7 @@ def targets(r: dict[str, Any]) -> str:
 
 
 def _target_checks(r: dict[str, Any]):
-    base, ours = r["baseline"], _kelly(r)
-    if ours:
-        speedup = _median(base["total_seconds"]) / _median(ours["total_seconds"])
-        yield "Kelly N=100 build+solve >= 2x faster than Opti/MX", speedup >= 2, f"{speedup:.2f}x"
+    yield from _peer_checks(r.get("peers"))
     kelly = _warm(r, "kelly")
     if kelly:
         n = kelly["neighbour"]
@@ -438,6 +402,23 @@ def _target_checks(r: dict[str, Any]):
         capacity = r["parallel_capacity"]["ratio"]
         name = "the machine itself: 2 processes of a pure-Python loop vs 1 (2 workers' ceiling)"
         yield name, None, f"{capacity:.2f}x"
+
+
+def _peer_checks(peers: dict[str, Any] | None):
+    """Kelly build + solve >= 3x faster than the best peer, first call and warm re-solve: the
+    best package variant's ratio in NLP time (its whole call's in brackets)."""
+    if not peers:
+        return
+    from peers.compare import PROJECT, leads
+
+    for n in peers["meshes"]:
+        ratios = leads(peers, n)
+        for column in ("first, imports out", "warm re-solve"):
+            variant = max(ratios, key=lambda v: ratios[v][column][1] or 0.0)
+            whole, nlp = ratios[variant][column]
+            name = f"Kelly N={n} {column}: >= 3x faster than the best hand-written CasADi"
+            text = f"{nlp:.2f}x in NLP time ({whole:.2f}x whole call), {PROJECT[variant]}"
+            yield name, nlp >= 3, text
 
 
 def _local_rebuild(r: dict[str, Any], workers: int) -> dict[str, Any] | None:

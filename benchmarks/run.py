@@ -1,7 +1,8 @@
 """Speed benchmarks of cartpend_ocp: ``python benchmarks/run.py [--quick] [--out DIR]``.
 
-Measures in one run on one machine: build and solve time against N for Kelly's swing-up and the
-default obstacle course, the plain Opti/MX baseline and the speed-up over it, the JIT path,
+Measures in one run on one machine: Kelly's swing-up against hand-written CasADi (the peers of
+``benchmarks/peers/``, each in fresh processes), build and solve time against N for Kelly's
+swing-up and the default obstacle course, the JIT path,
 warm starts (analytic, straight line, neighbouring solution, mesh continuation), the
 throughput of a one-structure sweep with 1 and 2 workers rebuilding the solver per run, reusing
 it, and reusing it with each run warm-started from its neighbour in the sweep,
@@ -28,6 +29,7 @@ sys.path.insert(0, str(HERE))
 PLANS = {
     "full": {
         "repeats": 5,
+        "peers": {"meshes": [100, 400], "repeats": 3, "resolves": 5},
         "kelly_meshes": [25, 50, 100, 200, 400],
         "course_meshes": [25, 50, 100, 200, 400],
         "course_repeats": 1,
@@ -41,6 +43,7 @@ PLANS = {
     },
     "quick": {
         "repeats": 3,
+        "peers": {"meshes": [50], "repeats": 1, "resolves": 2},
         "kelly_meshes": [25, 50, 100, 200],
         "course_meshes": [25],
         "course_repeats": 1,
@@ -79,7 +82,7 @@ def run_plan(mode: str, plan: dict[str, Any]) -> dict[str, Any]:
     begin = time.perf_counter()
     out: dict[str, Any] = {"mode": mode, "plan": plan, "machine": _machine()}
     steps = {
-        "baseline": lambda: suites.baseline(plan["repeats"]),
+        "peers": lambda: suites.peers(plan["peers"]),
         "kelly": lambda: suites.scaling("kelly", plan["kelly_meshes"], plan["repeats"], "linear"),
         "course": lambda: suites.scaling(
             "course", plan["course_meshes"], plan["course_repeats"], "analytic"

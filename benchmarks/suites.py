@@ -7,12 +7,11 @@ from dataclasses import asdict
 from typing import Any
 
 import numpy as np
-from baseline_opti import build_and_solve as baseline_build_and_solve
 from cases import neighbour, scenario, sweep
 from measure import Spread, build_and_solve, figures, in_fresh_process, repeat
 
 from cartpend_ocp.nlp.jit import compiler
-from cartpend_ocp.nlp.solvers import shared_cache, single_threaded_blas
+from cartpend_ocp.nlp.solvers import shared_cache
 from cartpend_ocp.solve.api import solve_scenario
 
 
@@ -41,22 +40,13 @@ def fitted_exponent(rows: list[dict[str, Any]], key: str, low: int = 50) -> floa
     return float(np.polyfit(n, np.log(values), 1)[0])
 
 
-# --- the plain Opti baseline and JIT -----------------------------------------------------------
-def baseline(repeats: int, intervals: int = 100) -> dict[str, Any]:
-    """Kelly's swing-up by the plain Opti/MX transcription (benchmarks/baseline_opti.py), with
-    CasADi's OpenBLAS on one thread as in every cartpend_ocp solve of this process (the
-    setting is the process's, not the transcription's)."""
-    single_threaded_blas()
-    runs = [baseline_build_and_solve(intervals) for _ in range(repeats)]
-    return {
-        "intervals": intervals,
-        "iterations": runs[-1].iterations,
-        "objective": runs[-1].objective,
-        "success": runs[-1].success,
-        "build_seconds": asdict(Spread.of([r.build_seconds for r in runs])),
-        "solve_seconds": asdict(Spread.of([r.solve_seconds for r in runs])),
-        "total_seconds": asdict(Spread.of([r.build_seconds + r.solve_seconds for r in runs])),
-    }
+# --- the peers and JIT -------------------------------------------------------------------------
+def peers(plan: dict[str, Any]) -> dict[str, Any]:
+    """Kelly's swing-up by cartpend_ocp and hand-written CasADi, each in fresh processes
+    (``benchmarks/peers/compare.py``)."""
+    from peers.compare import compare
+
+    return compare(plan["meshes"], plan["repeats"], plan["resolves"])
 
 
 def jit(meshes: list[int], repeats: int) -> list[dict[str, Any]]:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
-SECTIONS = ("baseline", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy")
+SECTIONS = ("peers", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy")
 
 
 @pytest.mark.slow

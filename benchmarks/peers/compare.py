@@ -118,16 +118,22 @@ def markdown(results: dict) -> str:
     ]
     for n in results["meshes"]:
         parts.append(f"### N = {n}\n")
-        parts.append(_mesh_table(results, n))
+        parts.append(mesh_table(results, n))
     return "\n".join(parts)
 
 
-def _mesh_table(results: dict, n: int) -> str:
-    rows = [r for r in results["rows"] if r["intervals"] == n]
-    cells = {}
-    for r in rows:
-        key = (r["tool"], r["variant"])
-        cells.setdefault(key, {})["in" if not r["preload"] else "out"] = r
+def _cells(results: dict, n: int) -> dict:
+    """``{(tool, variant): {"in": row, "out": row}}`` of the mesh ``n``."""
+    cells: dict = {}
+    for r in results["rows"]:
+        if r["intervals"] == n:
+            cells.setdefault((r["tool"], r["variant"]), {})["out" if r["preload"] else "in"] = r
+    return cells
+
+
+def mesh_table(results: dict, n: int) -> str:
+    """The table of mesh ``n``, then the package's lead over the best peer per column."""
+    cells = _cells(results, n)
     header = ["tool", "first, imports in ms", "first, imports out ms", "cold re-solve ms",
               "warm re-solve ms", "iter (first, cold, warm)"]  # fmt: skip
     lines = [_row(header), _row(["---"] * len(header))]
@@ -138,36 +144,40 @@ def _mesh_table(results: dict, n: int) -> str:
         lines.append(_row([name, _ms(inn["first"]), _ms(out["first"], out.get("first_nlp")),
                            _ms(out["cold"], out["cold"].get("nlp")),
                            _ms(out["warm"], out["warm"].get("nlp")), its]))  # fmt: skip
-    lines += ["", *_leads(cells)]
+    lines.append("")
+    for variant, ratios in leads(results, n).items():
+        text = [f"{column} {whole:.2f}x" + (f" ({nlp:.2f}x in NLP time)" if nlp else "")
+                for column, (whole, nlp) in ratios.items()]  # fmt: skip
+        lines.append(f"- {PROJECT[variant]} against the best peer: " + "; ".join(text) + ".")
     return "\n".join(lines) + "\n"
 
 
-def _leads(cells: dict) -> list[str]:
-    """The best peer's time over each package variant's, per column."""
-    columns = {
-        "first, imports in": ("in", "first", None),
-        "first, imports out": ("out", "first", "first_nlp"),
-        "cold re-solve": ("out", "cold", "nlp"),
-        "warm re-solve": ("out", "warm", "nlp"),
-    }
-    lines = []
-    for variant, label in PROJECT.items():
+COLUMNS = {
+    "first, imports in": ("in", "first", None),
+    "first, imports out": ("out", "first", "first_nlp"),
+    "cold re-solve": ("out", "cold", "nlp"),
+    "warm re-solve": ("out", "warm", "nlp"),
+}
+"""The compared columns: import mode, timing, and the package's NLP-only timing."""
+
+
+def leads(results: dict, n: int) -> dict[str, dict[str, tuple[float, float | None]]]:
+    """Per package variant and column: the best peer's time over the variant's whole call,
+    and over its NLP build + Ipopt time alone (None where not measured)."""
+    cells = _cells(results, n)
+    out = {}
+    for variant in PROJECT:
         ours = cells.get(("project", variant))
         if not ours:
             continue
-        ratios = []
-        for column, (mode, key, nlp) in columns.items():
+        out[variant] = {}
+        for column, (mode, key, nlp) in COLUMNS.items():
             best = min(
                 _value(cells[(t, "default")][mode], key) for t in PEERS if (t, "default") in cells
             )
-            whole = best / _value(ours[mode], key)
-            text = f"{column} {whole:.2f}x"
             inner = _value(ours[mode], key, nlp) if nlp else None
-            if inner:
-                text += f" ({best / inner:.2f}x in NLP time)"
-            ratios.append(text)
-        lines.append(f"- {label} against the best peer of each column: " + "; ".join(ratios) + ".")
-    return lines
+            out[variant][column] = (best / _value(ours[mode], key), best / inner if inner else None)
+    return out
 
 
 def _value(row: dict, key: str, nlp: str | None = None) -> float | None:
