@@ -30,7 +30,7 @@ from suites import fitted_exponent  # noqa: E402
 SETTINGS = [("ipopt", False), ("fatrop", False), ("ipopt", True), ("fatrop", True)]
 """``(solver.backend, ocp.jit)`` pairs compared."""
 PLANS = {
-    "full": {"kelly": [50, 100, 200, 400, 800], "course": [50, 100, 200, 400], "repeats": 2},
+    "full": {"kelly": [50, 100, 200, 400], "course": [50, 100, 200, 400], "repeats": 2},
     "quick": {"kelly": [50, 100], "course": [50], "repeats": 1},
 }
 GUESS = {"kelly": "linear", "course": "analytic"}

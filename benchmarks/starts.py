@@ -5,14 +5,15 @@
 often a ball above it, sometimes a second post), and for each
 
 * the *reference*: the first 20 starts of :func:`~cartpend_ocp.solve.starts.plan_starts`, each
-  solved alone (its own time budget, on a pool of two worker processes), their best verified
-  objective;
+  solved alone (on a pool of two worker processes, each start with a time budget of its own of
+  at most :data:`REFERENCE_SECONDS`), their best verified objective;
 * *one start*: ``cartpend-ocp solve``'s solve with the default ``starts: 1``, in a fresh process;
 * *four starts*: the same with ``starts: 4`` and its pool of worker processes (started inside
   the timed call, as the CLI does), in a fresh process;
 
 and writes ``starts.json`` and ``starts.md`` (default: beside this file). Wall times are the
-solve call's (no pictures, no files); the fresh processes run one at a time.
+solve call's (no pictures, no files), medians of ``repeats`` pairs of fresh processes (one
+start, then several, alternately; one process at a time).
 """
 
 from __future__ import annotations
@@ -32,9 +33,11 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 CONFIGS = HERE.parent / "configs"
 REFERENCE_STARTS = 20
+REFERENCE_SECONDS = 60.0
+"""Most wall time [s] of one start of the reference search (a start taking longer fails)."""
 PLANS = {
-    "full": {"courses": 20, "starts": 4, "random_intervals": 60, "shipped": True},
-    "quick": {"courses": 2, "starts": 2, "random_intervals": 30, "shipped": False},
+    "full": {"courses": 20, "starts": 4, "random_intervals": 60, "shipped": True, "repeats": 2},
+    "quick": {"courses": 2, "starts": 2, "random_intervals": 30, "shipped": False, "repeats": 1},
 }
 
 
@@ -101,6 +104,8 @@ def _alone(item) -> dict[str, Any]:
 
     body, start = item
     scenario = parse_scenario(body)
+    budget = min(scenario.solver.time_budget, REFERENCE_SECONDS)
+    scenario = scenario.with_changes(solver={"time_budget": budget})
     began = time.perf_counter()
     solution, attempts = solve_start(scenario, start, SolveContext.start(scenario))
     return {
@@ -150,11 +155,17 @@ def measure(plan: dict[str, Any]) -> dict[str, Any]:
         began = time.perf_counter()
         row = {"course": name, "shipped": not name.startswith("random-")}
         row["reference"] = reference(body)
-        row["one"] = timed(body, 1)
-        row["several"] = timed(body, plan["starts"])
+        runs = [(timed(body, 1), timed(body, plan["starts"])) for _ in range(plan["repeats"])]
+        row["one"], row["several"] = (_median_run([r[i] for r in runs]) for i in (0, 1))
         rows.append(_judged(row))
         print(f"{name}: {time.perf_counter() - began:.0f} s", flush=True)
     return {"plan": plan, "load_average": list(os.getloadavg()), "rows": rows}
+
+
+def _median_run(runs: list[dict]) -> dict:
+    """The first run's result with the median wall time of all (they solve alike)."""
+    return {**runs[0], "wall": float(np.median([r["wall"] for r in runs])),
+            "walls": [r["wall"] for r in runs]}  # fmt: skip
 
 
 def _judged(row: dict[str, Any]) -> dict[str, Any]:

@@ -94,7 +94,7 @@ def solve_into(
     stage = stage_dir(out, name)
     try:
         with start_pool(scenario) or contextlib.nullcontext() as pool:
-            solve = functools.partial(solve_scenario, executor=pool)
+            solve = functools.partial(solve_scenario, executor=pool) if pool else None
             summary = produce_run(scenario, stage, solve_fn=solve, plots=plots)
         return commit(stage, out / name, replace=overwrite), summary
     except FileExistsError:

@@ -146,7 +146,7 @@ class StagewiseProblem:
         return np.concatenate([stages.ravel(order="F"), last]).astype(int)
 
     @cached_property
-    def first_time(self) -> np.ndarray:
+    def later_times(self) -> np.ndarray:
         """Indices of the final-time copies ``T_1 .. T_N`` (not ``T_0``) in the stage vector."""
         width = STATE + self.controls
         return width * np.arange(1, self.structure.intervals + 1) + 4
@@ -174,11 +174,11 @@ class StagewiseProblem:
         """A stage-wise vector back in the block order (the final time from stage 0)."""
         out = np.empty(self.base.size)
         keep = np.ones(self.size, dtype=bool)
-        keep[self.first_time] = False
+        keep[self.later_times] = False
         out[self.variable_map[keep]] = np.asarray(w, dtype=float).ravel()[keep]
         return out
 
-    def stage_rows(self, g: np.ndarray, *, bounds: bool = False) -> np.ndarray:
+    def stage_rows(self, g: np.ndarray) -> np.ndarray:
         """Block-layout row values (or multipliers) in the stage-wise order, signs applied."""
         rows, sign = self.row_map
         return np.asarray(g, dtype=float).ravel()[rows] * sign
@@ -192,29 +192,25 @@ class StagewiseProblem:
         return out
 
     def arguments(self, block: dict[str, Any]) -> dict[str, Any]:
-        """``nlpsol`` arguments in the block layout translated to this one."""
-        out: dict[str, Any] = {}
-        for key, value in block.items():
-            if key in ("x0", "lam_x0"):
-                out[key] = self.stage_point(value)
-            elif key in ("lbx", "ubx"):
-                out[key] = self.stage_point(value)
-                out[key][self.first_time] = -math.inf if key == "lbx" else math.inf
-            elif key == "lam_g0":
-                out[key] = self.stage_rows(value)
-            elif key in ("lbg", "ubg"):
-                rows, sign = self.row_map
-                low, high = (
-                    np.asarray(block[k], dtype=float).ravel()[rows] for k in ("lbg", "ubg")
-                )
-                flipped = sign < 0
-                out["lbg"] = np.where(flipped, -high, low)
-                out["ubg"] = np.where(flipped, -low, high)
-                out["lbg"][sign == 0] = out["ubg"][sign == 0] = 0.0
-            else:
-                out[key] = value
-        if "lam_x0" in out:
-            out["lam_x0"][self.first_time] = 0.0
+        """``nlpsol`` arguments in the block layout translated to this one.
+
+        The copies of T after stage 0 are unbounded (their gaps tie them to ``T_0``), with a
+        zero bound multiplier; the time gaps' rows are equalities to 0.
+        """
+        out = {k: v for k, v in block.items() if k not in ("lbg", "ubg", "lam_g0")}
+        for key in ("x0", "lam_x0", "lbx", "ubx"):
+            if key in block:
+                out[key] = self.stage_point(block[key])
+        for key, value in (("lbx", -math.inf), ("ubx", math.inf), ("lam_x0", 0.0)):
+            if key in out:
+                out[key][self.later_times] = value
+        if "lam_g0" in block:
+            out["lam_g0"] = self.stage_rows(block["lam_g0"])
+        if "lbg" in block:
+            rows, sign = self.row_map
+            low, high = (np.asarray(block[k], dtype=float).ravel()[rows] for k in ("lbg", "ubg"))
+            out["lbg"] = np.where(sign == 0, 0.0, np.where(sign < 0, -high, low))
+            out["ubg"] = np.where(sign == 0, 0.0, np.where(sign < 0, -low, high))
         return out
 
     def results(self, result: dict[str, Any]) -> dict[str, Any]:

@@ -44,7 +44,7 @@ def test_points_rows_and_bounds_map_both_ways(course):
     assert np.array_equal(stages.block_rows(stages.stage_rows(g)), g)
     assert (sign == 0).sum() == scenario.ocp.intervals  # one time gap per stage
     bounds = stages.arguments(base.bounds(scenario))
-    assert np.all(np.isinf(bounds["lbx"][stages.first_time]))
+    assert np.all(np.isinf(bounds["lbx"][stages.later_times]))
     assert np.all(bounds["lbg"][sign == 0] == 0) and np.all(bounds["ubg"][sign == 0] == 0)
     start = np.array(scenario.task.start.values())
     assert np.array_equal(bounds["lbx"][:4], start) and np.array_equal(bounds["ubx"][:4], start)
