@@ -11,7 +11,7 @@ import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
 SECTIONS = (
-    "baseline", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy", "tracking",
+    "peers", "kelly", "course", "jit", "warm_starts", "throughput", "accuracy", "tracking",
     "explore",
 )  # fmt: skip
 

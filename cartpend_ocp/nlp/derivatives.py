@@ -78,7 +78,7 @@ def derivative_functions(problem: CollocationProblem) -> dict[str, ca.Function]:
     """
     if problem.structure.phases:
         return _phase_derivative_functions(problem)
-    local = _local_derivatives(problem.interval)
+    local = local_derivatives(problem.interval)
     w, p = problem.nlp["x"], problem.nlp["p"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", problem.nlp["g"].sparsity())
     z = problem.local_variables(w)
@@ -102,7 +102,7 @@ def _phase_derivative_functions(problem: Any) -> dict[str, ca.Function]:
     (after the scenario's) and each interval's phase share among its variables; the sum row
     ``sum(S) - 1`` after the intervals' rows (linear: no Hessian of its own).
     """
-    local_d = _local_derivatives(problem.interval)
+    local_d = local_derivatives(problem.interval)
     w, p = problem.nlp["x"], problem.nlp["p"]
     shared, local = p[: problem.shared_count], p[problem.shared_count :]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", problem.nlp["g"].size1())
@@ -152,7 +152,7 @@ def _sum_row(problem: Any) -> ca.DM:
     return ca.DM.triplet([0] * len(shares), shares, [1.0] * len(shares), 1, problem.size)
 
 
-def _local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
+def local_derivatives(interval: ca.Function) -> dict[str, ca.Function]:
     """One interval's Jacobian, and its Lagrangian Hessian's lower triangle.
 
     Of the two exact Hessians, the symmetric one (``casadi.hessian``, star colouring) and the

@@ -11,6 +11,7 @@ refinement) until one is verified, all within one :class:`~cartpend_ocp.solve.co
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
 from dataclasses import replace
 from typing import Any
 
@@ -27,6 +28,7 @@ from cartpend_ocp.solve.guess import make_guess
 from cartpend_ocp.solve.ladder import coarse_meshes, solve_on_ladder
 from cartpend_ocp.solve.result import Iterate, Solution
 from cartpend_ocp.solve.single import guess_name, solve_from_neighbour
+from cartpend_ocp.solve.starts import solve_starts
 
 
 def solve_scenario(
@@ -39,6 +41,7 @@ def solve_scenario(
     neighbour: Solution | Iterate | None = None,
     cache: SolverCache | None = None,
     interrupt: Interrupt | None = None,
+    executor: Executor | None = None,
 ) -> Solution:
     """Plan the scenario's trajectory.
 
@@ -63,6 +66,9 @@ def solve_scenario(
     interrupt : set it (from another thread, say) to stop the solve; a Ctrl-C or SIGTERM
         sets it too (:func:`cartpend_ocp.nlp.interrupts.watch_interrupts`). The solve then
         stops at Ipopt's next iteration and raises ``KeyboardInterrupt``.
+    executor : with ``solver.starts`` > 1 (and ``continuation``, no ``neighbour``), where
+        the starts after the first are solved (:mod:`cartpend_ocp.solve.starts`; e.g.
+        :func:`~cartpend_ocp.solve.starts.start_pool`); None: one after another here.
 
     Returns
     -------
@@ -85,7 +91,7 @@ def solve_scenario(
         context = SolveContext.start(
             scenario, cache=cache, tolerances=tolerances, interrupt=watched
         )
-        return _solve(scenario, guess, context, continuation, neighbour)
+        return _solve(scenario, guess, context, continuation, neighbour, executor)
 
 
 def _solve(
@@ -94,8 +100,11 @@ def _solve(
     context: SolveContext,
     continuation: bool,
     neighbour: Iterate | None,
+    executor: Executor | None,
 ) -> Solution:
     """:func:`solve_scenario` of a validated scenario within ``context``."""
+    if continuation and scenario.solver.starts > 1 and neighbour is None:
+        return solve_starts(scenario, guess, context, executor)
     if continuation:
         return solve_with_continuation(scenario, guess, context, neighbour=neighbour)
     if neighbour is not None:

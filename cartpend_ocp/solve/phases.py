@@ -61,9 +61,8 @@ def solve_on_phases(
     offset = log_size(entry.log_path)
     until = context.budget.deadline()
     begin = time.perf_counter()
-    result = entry(
-        until, context.interrupt, p=parameters, x0=x0, **problem.bounds(scenario, design)
-    )
+    bounds = problem.bounds(scenario, design)
+    result = entry(until, context.interrupt, context.budget.stop, p=parameters, x0=x0, **bounds)
     solve_seconds = time.perf_counter() - begin
     stats = _plain(entry.solver.stats())
     variables, shares = problem.split_all(np.asarray(result["x"]).ravel())

@@ -41,6 +41,8 @@ class Solution:
     fractions : the mesh solved on, each interval's share of ``final_time`` (N,).
     friction : how a plan with Coulomb friction was solved (smoothings, reversal phases,
         rounds: :mod:`cartpend_ocp.solve.friction`); None for the others.
+    starts : with ``solver.starts`` > 1, one record per start solved (name, status,
+        iterations, seconds, objective), in the order they were planned; else empty.
     """
 
     status: str
@@ -60,6 +62,7 @@ class Solution:
     diagnosis: tuple[str, ...] = ()
     fractions: tuple[float, ...] = ()
     friction: FrictionRecord | None = None
+    starts: tuple[Attempt, ...] = ()
 
     @property
     def solved(self) -> bool:
