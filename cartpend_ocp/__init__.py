@@ -16,9 +16,11 @@ The public API is here::
     done = complete_trajectory(scenario)         # five phases, or its status and reason
 
 The rooms below it (``cartpend_ocp.physics``, ``.scenario``, ``.seed``, ``.nlp``, ``.check``,
-``.solve``, ``.control``, ``.viz``, ``.runs``, ``.cli``) are described in
-``docs/architecture.md``; the rig's tracking controller is ``cartpend_ocp.control``
-(``docs/tracking.md``).
+``.solve``, ``.control``, ``.identify``, ``.viz``, ``.explore``, ``.runs``, ``.cli``) are
+described in ``docs/architecture.md``: the rig's tracking controller is ``cartpend_ocp.control``
+(``docs/tracking.md``), the estimation of its cart mass and frictions from logs
+``cartpend_ocp.identify`` (``docs/identification.md``), interactive re-planning
+``cartpend_ocp.explore`` (``docs/notebooks.md``).
 """
 
 from __future__ import annotations

@@ -3,8 +3,9 @@
 :func:`run_batch` skips the runs already complete in the output folder (same resolved
 config), solves the others at most ``workers`` at a time in worker processes (see
 :mod:`cartpend_ocp.runs.workers`), commits every run directory as it finishes, and writes
-``summary.csv`` over all the batch's runs at the end, also when interrupted. One run's
-exception, crash, kill or timeout fails that run only, and is recorded in its directory.
+``summary.csv`` over all the batch's runs at the end, also when interrupted or ended early by an
+error. One run's exception, crash, kill or timeout fails that run only, and is recorded in its
+directory.
 
 Here, the runs are grouped by :func:`structure_key` and a worker process solves the runs of
 its group one after another, so its imports and its built solver (the per-process cache of
@@ -168,6 +169,7 @@ def run_batch(
     chained = _check_warm_start(warm_start, chain_length, solve_fn, reuse_workers)
     chains = neighbour_chains(runs, chain_length if chained else 1)
     client = _connect(scheduler) if scheduler else None  # before anything is written
+    interrupted = False
     try:
         out.mkdir(parents=True, exist_ok=True)
         clean_stale(out)
@@ -180,10 +182,10 @@ def run_batch(
         interrupted = _execute(
             todo, chains, out, client, places, tasks, timeout, report, reuse_workers
         )
-    finally:
+    finally:  # the table lists the runs complete in ``out``, whatever ended the batch
         if client is not None:
             client.close()
-    table = write_summary_csv(runs, out)
+        table = write_summary_csv(runs, out) if out.is_dir() else out / SUMMARY_CSV
     return BatchResult(report.outcomes, table, len(runs), interrupted)
 
 

@@ -66,6 +66,22 @@ def local_batch(sweep: Path, tmp_path_factory):
     return out, result
 
 
+def test_the_table_is_written_whatever_ends_the_batch(local_batch, sweep, tmp_path, monkeypatch):
+    import cartpend_ocp.runs.batch as batch
+
+    out = tmp_path / "out"
+    shutil.copytree(local_batch[0], out)
+    (out / "summary.csv").unlink()
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a failure while the runs were solved")
+
+    monkeypatch.setattr(batch, "_execute", broken)
+    with pytest.raises(RuntimeError):
+        run_batch(collect_runs([sweep]), out, 1, plots=False)
+    assert len(rows(out / "summary.csv")) == 6 and hidden(out) == []
+
+
 def test_every_run_is_written_and_summarised(local_batch):
     out, result = local_batch
     assert result.total == 6 and result.all_solved and not result.interrupted
