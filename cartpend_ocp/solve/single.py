@@ -95,7 +95,8 @@ def solve_problem(
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, context.tolerances)
     context.interrupt.check()  # CVODES turns one into an unverifiable trajectory
-    status, message = _status(stats, check, SOLVER_NAMES[backend])
+    stopped = stop is not None and stop()
+    status, message = _status(stats, check, SOLVER_NAMES[backend], stopped=stopped)
     return unpacked(
         (status, message),
         result,
@@ -221,7 +222,10 @@ def converged(solution: Solution) -> bool:
     return str(solution.stats.get("return_status", "")) in CONVERGED
 
 
-def _status(stats: dict[str, Any], check: Verification, name: str = "Ipopt") -> tuple[str, str]:
+def _status(
+    stats: dict[str, Any], check: Verification, name: str = "Ipopt", *, stopped: bool = False
+) -> tuple[str, str]:
+    """The status and message of one solve; ``stopped``: the budget's ``stop`` ended it."""
     ipopt = str(stats.get("return_status", "unknown"))
     if ipopt in CONVERGED:
         if check.passed:
@@ -229,6 +233,8 @@ def _status(stats: dict[str, Any], check: Verification, name: str = "Ipopt") -> 
         problems = "; ".join(check.problems)
         return "failed", f"{name}: {ipopt}, but verification failed: {problems}"
     if ipopt == OUT_OF_TIME:
+        if stopped:  # several starts: the others' deadline (docs/method.md)
+            return "failed", f"{name} was stopped: the starts' deadline passed"
         return "failed", f"{name} was stopped: the attempt's share of the time budget was used up"
     return STATUS_OF.get(ipopt, "failed"), f"{name}: {ipopt}"
 

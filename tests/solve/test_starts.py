@@ -183,3 +183,15 @@ def test_cli_solve_records_every_start(tmp_path):
     solved = [r["objective"] for r in records if r["status"] == "solved"]
     assert summary["objective"] in solved  # the least, or an earlier one equal to it
     assert summary["objective"] == pytest.approx(min(solved), rel=1e-9)
+
+
+def test_a_start_stopped_by_the_starts_deadline_says_so():
+    """Ipopt stopped by the budget's ``stop`` (the starts' deadline) is not said to be out of
+    the time budget, and one stopped by the budget's own deadline is."""
+    from cartpend_ocp.solve.single import _status
+
+    stats = {"return_status": "User_Requested_Stop"}
+    by_starts = _status(stats, None, stopped=True)
+    by_budget = _status(stats, None, stopped=False)
+    assert by_starts == ("failed", "Ipopt was stopped: the starts' deadline passed")
+    assert by_budget[0] == "failed" and "time budget" in by_budget[1]
