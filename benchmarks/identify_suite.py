@@ -37,6 +37,7 @@ from cartpend_ocp.identify.discrete import PARAMETERS, SEED_ESTIMATED, parameter
 from cartpend_ocp.identify.estimate import ProblemCache
 from cartpend_ocp.identify.excite import ExcitationSettings, design_excitation
 from cartpend_ocp.identify.information import predict
+from cartpend_ocp.identify.rig import ACCURACY_TARGETS as TARGETS
 from cartpend_ocp.identify.rig import (
     IDEAL_SENSORS,
     Rig,
@@ -50,14 +51,6 @@ from cartpend_ocp.scenario.loading import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 COURSE = ROOT / "configs" / "obstacle_course.yaml"
-TARGETS = {
-    "cart_mass": 0.03,
-    "friction.cart_viscous": 0.15,
-    "friction.cart_coulomb": 0.15,
-    "friction.pendulum_viscous": 0.30,
-    "friction.pendulum_coulomb": 0.40,
-}
-"""Largest relative error per parameter on a 20 s log (the issue's targets)."""
 PLANS = {
     "full": {"logs": 10, "jit_logs": 5, "calibration_logs": 200, "design_iterations": 200},
     "quick": {"logs": 2, "jit_logs": 1, "calibration_logs": 20, "design_iterations": 40},

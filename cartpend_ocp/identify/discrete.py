@@ -15,18 +15,9 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from cartpend_ocp.physics.model import CartPendulum, Friction
+from cartpend_ocp.physics.model import PARAMETER_KEYS, CartPendulum, Friction
 
-PARAMETERS: tuple[str, ...] = (
-    "cart_mass",
-    "pendulum_mass",
-    "rod_length",
-    "gravity",
-    "friction.cart_viscous",
-    "friction.cart_coulomb",
-    "friction.pendulum_viscous",
-    "friction.pendulum_coulomb",
-)
+PARAMETERS = PARAMETER_KEYS
 """Every parameter the estimator can take as unknown, by its dotted scenario key."""
 UNITS: dict[str, str] = dict(
     zip(PARAMETERS, ("kg", "kg", "m", "m/s^2", "N s/m", "N", "N m s", "N m"), strict=True)

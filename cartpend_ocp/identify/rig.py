@@ -19,6 +19,15 @@ from cartpend_ocp.identify.log import RigLog
 from cartpend_ocp.physics.model import CartPendulum, Friction
 from cartpend_ocp.physics.simulation import unit_time_ode
 
+ACCURACY_TARGETS = {
+    "cart_mass": 0.03,
+    "friction.cart_viscous": 0.15,
+    "friction.cart_coulomb": 0.15,
+    "friction.pendulum_viscous": 0.30,
+    "friction.pendulum_coulomb": 0.40,
+}
+"""Largest relative error per estimated parameter on a 20 s log of a rig (the test's and the
+benchmark's bar)."""
 PLANT_TOLERANCE = 1e-10
 """Relative tolerance of the plant's CVODES integration (absolute: 1e-2 of it)."""
 

@@ -27,6 +27,17 @@ import numpy as np
 STATE_NAMES: tuple[str, ...] = ("x", "theta", "dx", "dtheta")
 """State order everywhere: cart position, pendulum angle, and their rates."""
 STATE_UNITS: tuple[str, ...] = ("m", "rad", "m/s", "rad/s")
+PARAMETER_KEYS: tuple[str, ...] = (
+    "cart_mass",
+    "pendulum_mass",
+    "rod_length",
+    "gravity",
+    "friction.cart_viscous",
+    "friction.cart_coulomb",
+    "friction.pendulum_viscous",
+    "friction.pendulum_coulomb",
+)
+"""Every number of the model, by its dotted key below a scenario's ``model``."""
 STATE_LABELS: tuple[str, ...] = (
     "cart position x [m]",
     "pendulum angle θ [rad]",

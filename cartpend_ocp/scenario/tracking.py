@@ -13,18 +13,10 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from cartpend_ocp.physics.model import PARAMETER_KEYS
 from cartpend_ocp.scenario.types import FiniteFloat, NonNegativeFloat, PositiveFloat, Strict, sane
 
-PLANT_PARAMETERS: tuple[str, ...] = (
-    "cart_mass",
-    "pendulum_mass",
-    "rod_length",
-    "gravity",
-    "friction.cart_viscous",
-    "friction.cart_coulomb",
-    "friction.pendulum_viscous",
-    "friction.pendulum_coulomb",
-)
+PLANT_PARAMETERS = PARAMETER_KEYS
 """The model keys (dotted below ``model``) whose plant value may differ from the plan's."""
 POSITIVE_PARAMETERS = PLANT_PARAMETERS[:4]
 """The parameters that must stay positive in every plant (the frictions are held at >= 0)."""

@@ -57,10 +57,14 @@ class Budget:
         return self.total - (time.perf_counter() - self.started)
 
     @property
+    def stopped(self) -> bool:
+        """True when :attr:`stop` is set and says so."""
+        return self.stop is not None and self.stop()
+
+    @property
     def exhausted(self) -> bool:
-        """True when no further attempt may start (the first always may), or :attr:`stop`."""
-        stopped = self.stop is not None and self.stop()
-        return stopped or (self.attempts > 0 and self.left < LEAST_ATTEMPT)
+        """True when no further attempt may start (the first always may), or :attr:`stopped`."""
+        return self.stopped or (self.attempts > 0 and self.left < LEAST_ATTEMPT)
 
     def deadline(self) -> float:
         """The ``time.perf_counter()`` value [s] by which an attempt starting now must end.

@@ -71,7 +71,7 @@ def solve_on_phases(
     check = verify(scenario, trajectory, context.tolerances)
     context.interrupt.check()  # CVODES turns one into an unverifiable trajectory
     return unpacked(
-        _status(stats, check, stopped=context.budget.stop is not None and context.budget.stop()),
+        _status(stats, check, stopped=context.budget.stopped),
         result,
         stats,
         trajectory,

@@ -95,7 +95,7 @@ def solve_problem(
     trajectory = optimal_trajectory(problem, variables)
     check = verify(scenario, trajectory, context.tolerances)
     context.interrupt.check()  # CVODES turns one into an unverifiable trajectory
-    stopped = stop is not None and stop()
+    stopped = context.budget.stopped
     status, message = _status(stats, check, SOLVER_NAMES[backend], stopped=stopped)
     return unpacked(
         (status, message),

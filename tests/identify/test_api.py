@@ -14,16 +14,14 @@ from cartpend_ocp.identify.api import IdentifySettings, identify
 from cartpend_ocp.identify.discrete import PARAMETERS, parameter_vector
 from cartpend_ocp.identify.log import LogError, RigLog
 from cartpend_ocp.identify.result import identified_scenario, identified_yaml
-from cartpend_ocp.identify.rig import IDEAL_SENSORS, Rig, hidden_model, run_rig
+from cartpend_ocp.identify.rig import ACCURACY_TARGETS as TARGETS
+from cartpend_ocp.identify.rig import (
+    IDEAL_SENSORS,
+    Rig,
+    hidden_model,
+    run_rig,
+)
 from cartpend_ocp.scenario.loading import parse_scenario
-
-TARGETS = {
-    "cart_mass": 0.03,
-    "friction.cart_viscous": 0.15,
-    "friction.cart_coulomb": 0.15,
-    "friction.pendulum_viscous": 0.30,
-    "friction.pendulum_coulomb": 0.40,
-}
 
 
 def test_the_estimates_meet_the_targets(identified, default_scenario):
