@@ -1,6 +1,6 @@
 """``solver.starts``: how close 4 starts come to the best of 20, and what they cost in time.
 
-``python benchmarks/starts.py [--quick] [--out DIR] [--courses N]`` takes the shipped courses
+``python benchmarks/starts.py [--quick] [--out DIR] [--reference FILE]`` takes the shipped courses
 (every config with obstacles) and random courses of its own (seeded: a post under the rail,
 often a ball above it, sometimes a second post), and for each
 
@@ -14,6 +14,11 @@ often a ball above it, sometimes a second post), and for each
 and writes ``starts.json`` and ``starts.md`` (default: beside this file). Wall times are the
 solve call's (no pictures, no files), medians of ``repeats`` pairs of fresh processes (one
 start, then several, alternately; one process at a time).
+
+``--reference FILE`` takes the reference of each course from an earlier ``starts.json`` (the
+courses are the same: the random ones are drawn from a fixed seed), start by start by name, and
+solves only the starts it lacks: the reference search is most of the full plan's 80 minutes,
+and it depends on which starts there are, not on their order.
 """
 
 from __future__ import annotations
@@ -87,14 +92,22 @@ def _obstacles(rng: np.random.Generator) -> list[dict]:
 
 
 # --- the measurements ---------------------------------------------------------------------------
-def reference(body: dict, count: int = REFERENCE_STARTS) -> list[dict[str, Any]]:
-    """Each of the first ``count`` planned starts solved alone, on two worker processes."""
+def reference(
+    body: dict, count: int = REFERENCE_STARTS, known: dict[str, dict] | None = None
+) -> list[dict[str, Any]]:
+    """Each of the first ``count`` planned starts solved alone, on two worker processes.
+
+    A start in ``known`` (its record by name, from an earlier run) is taken from there.
+    """
     from cartpend_ocp.scenario.loading import parse_scenario
     from cartpend_ocp.solve.starts import plan_starts
 
+    known = known or {}
     plan = plan_starts(parse_scenario(body), count)
+    missing = [start for start in plan if start.name not in known]
     with ProcessPoolExecutor(2) as pool:
-        return list(pool.map(_alone, [(body, start) for start in plan]))
+        solved = dict(zip(missing, pool.map(_alone, [(body, s) for s in missing]), strict=True))
+    return [known[start.name] if start.name in known else solved[start] for start in plan]
 
 
 def _alone(item) -> dict[str, Any]:
@@ -146,20 +159,41 @@ def _one(item: dict) -> None:
     print(json.dumps({**body, "warm_start": solution.warm_start, "starts": records}))
 
 
-def measure(plan: dict[str, Any]) -> dict[str, Any]:
-    """Every course: the reference search, one start and ``plan['starts']`` starts."""
+def measure(plan: dict[str, Any], earlier: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Every course: the reference search, one start and ``plan['starts']`` starts.
+
+    ``earlier``: a previous run's results, whose reference starts are taken by name.
+    """
     courses = shipped() if plan["shipped"] else {}
     courses.update(random_courses(plan["courses"], plan["random_intervals"]))
+    same_courses = earlier is not None and all(
+        earlier["plan"].get(key) == plan[key] for key in ("courses", "random_intervals", "shipped")
+    )
+    known = {
+        row["course"]: (row.get("fingerprint"), {s["name"]: s for s in row["reference"]})
+        for row in (earlier["rows"] if same_courses else [])
+    }
     rows = []
     for name, body in courses.items():
         began = time.perf_counter()
         row = {"course": name, "shipped": not name.startswith("random-")}
-        row["reference"] = reference(body)
+        row["fingerprint"] = fingerprint(body)
+        stored, starts = known.get(name, (None, {}))
+        reusable = starts if stored in (None, row["fingerprint"]) else {}  # None: an older file
+        row["reference"] = reference(body, known=reusable)
+        row["reference_reused"] = sum(s["name"] in reusable for s in row["reference"])
         runs = [(timed(body, 1), timed(body, plan["starts"])) for _ in range(plan["repeats"])]
         row["one"], row["several"] = (_median_run([r[i] for r in runs]) for i in (0, 1))
         rows.append(_judged(row))
         print(f"{name}: {time.perf_counter() - began:.0f} s", flush=True)
     return {"plan": plan, "load_average": list(os.getloadavg()), "rows": rows}
+
+
+def fingerprint(body: dict) -> str:
+    """A short hash of a course's scenario mapping (which reference results belong to it)."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _median_run(runs: list[dict]) -> dict:
@@ -204,6 +238,10 @@ def markdown(results: dict[str, Any]) -> str:
         f"{np.median(ratios):.2f}, largest {max(ratios):.2f}).",
         f"- load average at the end: {', '.join(f'{x:.2f}' for x in results['load_average'])}.",
     ]
+    reused = sum(r.get("reference_reused", 0) for r in results["rows"])
+    if reused:
+        total = sum(len(r["reference"]) for r in results["rows"])
+        lines.append(f"- reference starts taken from an earlier run: {reused} of {total}.")
     return "\n".join(lines) + "\n"
 
 
@@ -220,12 +258,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--out", type=Path, default=HERE)
+    parser.add_argument("--reference", type=Path, help="an earlier starts.json to reuse")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.one:
         _one(json.loads(args.one))
         return 0
-    results = measure(PLANS["quick" if args.quick else "full"])
+    earlier = json.loads(args.reference.read_text()) if args.reference else None
+    results = measure(PLANS["quick" if args.quick else "full"], earlier)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "starts.json").write_text(json.dumps(results, indent=1) + "\n")
     (args.out / "starts.md").write_text(markdown(results))

@@ -5,12 +5,15 @@ starts. With ``solver.starts: K`` (K > 1) :func:`solve_starts` solves up to K di
 and keeps the verified one of least objective:
 
 * :func:`plan_starts` decides the starts, in a fixed order: the requested warm start, the
-  other named warm starts (``analytic``, ``pumping``, ``linear``), the obstacle homotopy (the
-  first four are the continuation's own attempts), then the named warm starts swung the other
-  way (``mirrored``: the pendulum passes each obstacle on its other side) and stretched or
-  squeezed in time (``x0.7``, ``x1.4``, ``x0.5``, ``x2``: other numbers of swings and other
-  final times). A start that cannot differ from an earlier one (a fixed duration, a task
-  whose start and goal angles differ) is left out, so a scenario may have fewer than K.
+  named warm starts made for 0.7 of the nominal duration (:data:`EARLY_SCALE`; ``linear
+  x0.7``, ``analytic x0.7``, ``pumping x0.7``), the other named warm starts, the obstacle
+  homotopy, then the named warm starts swung the other way (``mirrored``: the pendulum passes
+  each obstacle on its other side) and the remaining durations (``x1.4``, ``x0.5``, ``x2``:
+  other numbers of swings and other final times). The shorter starts come second because
+  they found the best optima far more often than the continuation's own fallbacks did
+  (``benchmarks/starts.md``). A start that cannot differ from an earlier one (a fixed
+  duration, a task whose start and goal angles differ) is left out, so a scenario may have
+  fewer than K.
 * every start is one attempt of :mod:`cartpend_ocp.solve.continuation` (by way of the coarse
   meshes, refined when only the dense check fails), or its obstacle homotopy;
 * :func:`best_start` picks the result: a pure function of the starts' solutions.
@@ -53,6 +56,11 @@ HOMOTOPY = "homotopy"
 """The name of the obstacle homotopy's start."""
 TIME_SCALES = (0.7, 1.4, 0.5, 2.0)
 """Factors on the nominal duration of the time-scaled starts, in the order they are tried."""
+EARLY_SCALE = 0.7
+"""The time scale whose named starts come right after the requested one."""
+EARLY_GUESSES = ("linear", "analytic", "pumping")
+"""The order of the named starts at :data:`EARLY_SCALE` (the straight line found the best
+optima most often, ``benchmarks/starts.md``)."""
 SAME = 1e-9
 """Objectives within this relative difference count as equal (the earlier start is kept)."""
 PATIENCE = 1.5
@@ -95,11 +103,13 @@ def plan_starts(
     named = isinstance(first, str) and first in GUESS_NAMES
     label = first if isinstance(first, str) else first.label or "trajectory"
     plan = [Start(first if named else "", label=label if not named else "")]
+    scales = TIME_SCALES if _free_duration(scenario) else ()
+    plan += [Start(g, EARLY_SCALE) for g in EARLY_GUESSES if EARLY_SCALE in scales]
     plan += [Start(g) for g in GUESS_NAMES if g != first]
     if scenario.obstacles.items:
         plan.append(Start(HOMOTOPY))
     plan += [Start(g, mirrored=True) for g in GUESS_NAMES if _can_mirror(scenario, g)]
-    for scale in TIME_SCALES if _free_duration(scenario) else ():
+    for scale in scales:
         for mirrored in (False, True):
             plan += [Start(g, scale, mirrored) for g in GUESS_NAMES
                      if not mirrored or _can_mirror(scenario, g)]  # fmt: skip

@@ -14,7 +14,7 @@ import pytest
 from cartpend_ocp.scenario.loading import load_scenario
 from cartpend_ocp.solve import starts
 from cartpend_ocp.solve.api import solve_scenario
-from cartpend_ocp.solve.context import Budget
+from cartpend_ocp.solve.context import Budget, SolveContext
 from cartpend_ocp.solve.guess import make_guess, mirrored_guess
 from cartpend_ocp.solve.result import Solution
 from cartpend_ocp.solve.starts import SharedDeadline, best_start, plan_starts, start_pool
@@ -27,17 +27,25 @@ def _load(name, **changes):
     return load_scenario(CONFIGS / name).with_changes(**changes)
 
 
-def test_plan_begins_with_the_continuations_attempts_and_differs():
-    """On the course the first four starts are the continuation's own (requested warm start,
-    the other two, the homotopy); every planned start differs; ``count`` caps the plan."""
+def test_plan_begins_with_the_request_then_the_shorter_starts_and_differs():
+    """On the course the requested warm start comes first, then the named ones made for 0.7
+    of the nominal duration, then the continuation's own fallbacks (the other named warm
+    starts, the homotopy); every planned start differs; ``count`` caps the plan."""
     course = _load("obstacle_course.yaml")
     plan = plan_starts(course, 64)
     names = [s.name for s in plan]
-    assert names[:4] == ["analytic", "pumping", "linear", "homotopy"]
+    early = ["linear x0.7", "analytic x0.7", "pumping x0.7"]
+    assert names[:7] == ["analytic", *early, "pumping", "linear", "homotopy"]
     assert len(set(names)) == len(names) >= 20
     assert "pumping mirrored x0.7" in names and "linear mirrored" not in names
-    assert [s.name for s in plan_starts(course, 4, "pumping")][:2] == ["pumping", "analytic"]
-    assert len(plan_starts(course, 3)) == 3
+    assert [s.name for s in plan_starts(course, 4, "pumping")] == ["pumping", *early]
+    assert [s.name for s in plan_starts(course, 3)] == ["analytic", *early[:2]]
+    duration = {s.name: starts._duration(course, s) for s in plan}
+    bounds = course.task.duration
+    assert duration["linear x0.7"] == pytest.approx(
+        max(0.7 * (bounds.min + bounds.max) / 2, bounds.min)
+    )
+    assert duration["linear x0.7"] < duration["linear"]
 
 
 def test_plan_leaves_out_starts_that_cannot_differ():
@@ -122,7 +130,8 @@ def test_starts_keep_the_best_verified_and_record_every_start(transfer, transfer
     verified = [r for r in records if r.status == "solved"]
     assert solution.solved and verified
     assert solution.objective == min(r.objective for r in verified)
-    alone = solve_scenario(transfer.with_changes(solver={"starts": 1}), guess=records[1].name)
+    second = plan_starts(transfer, 3)[1]
+    alone, _ = starts.solve_start(transfer, second, SolveContext.start(transfer))
     assert alone.objective == pytest.approx(records[1].objective, rel=1e-9)
     body = json.loads(json.dumps(summarise(transfer, solution, None)))
     assert [s["name"] for s in body["starts"]] == [r.name for r in records]
@@ -179,7 +188,7 @@ def test_cli_solve_records_every_start(tmp_path):
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / scenario.name / "summary.json").read_text())
     records = summary["starts"]
-    assert [r["name"] for r in records] == ["linear", "analytic"]
+    assert [r["name"] for r in records] == ["linear", "linear x0.7"]
     solved = [r["objective"] for r in records if r["status"] == "solved"]
     assert summary["objective"] in solved  # the least, or an earlier one equal to it
     assert summary["objective"] == pytest.approx(min(solved), rel=1e-9)
