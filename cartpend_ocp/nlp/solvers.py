@@ -58,11 +58,18 @@ WARM_START_OPTIONS = {
 }
 """Ipopt options for a primal-dual warm start: keep the given point and multipliers (tiny
 pushes off the bounds) and start the barrier parameter near where the previous solve ended."""
-LINEAR_SOLVER_OPTIONS = {"mumps_pivot_order": 0, "mumps_mem_percent": 100}
+LINEAR_SOLVER_OPTIONS = {
+    "mumps_pivot_order": 0,
+    "mumps_mem_percent": 100,
+    "mumps_permuting_scaling": 0,
+    "mumps_scaling": 0,
+}
 """Ipopt options under every solver's own (which override them): MUMPS with the approximate
-minimum degree ordering, and a workspace of its estimate plus 100 % rather than Ipopt's default
-1000 % (Ipopt doubles it and refactorises if a factorisation ever needs more). Why: see
-``benchmarks/README.md``."""
+minimum degree ordering, a workspace of its estimate plus 100 % rather than Ipopt's default
+1000 % (Ipopt doubles it and refactorises if a factorisation ever needs more), and no scaling
+of its own (no column permutation, no row and column scaling: Ipopt has scaled the NLP
+already; MUMPS' automatic scaling made an iteration of the course up to 1.9x slower at N =
+200-400). Why: see ``benchmarks/README.md``."""
 BLAS_LIBRARIES = (
     "libcasadi-tp-openblas.so.0",
     "libcasadi-tp-openblas.0.dylib",
