@@ -58,18 +58,17 @@ WARM_START_OPTIONS = {
 }
 """Ipopt options for a primal-dual warm start: keep the given point and multipliers (tiny
 pushes off the bounds) and start the barrier parameter near where the previous solve ended."""
-LINEAR_SOLVER_OPTIONS = {
-    "mumps_pivot_order": 0,
-    "mumps_mem_percent": 100,
-    "mumps_permuting_scaling": 0,
-    "mumps_scaling": 0,
-}
+LINEAR_SOLVER_OPTIONS = {"mumps_pivot_order": 0, "mumps_mem_percent": 100}
 """Ipopt options under every solver's own (which override them): MUMPS with the approximate
-minimum degree ordering, a workspace of its estimate plus 100 % rather than Ipopt's default
-1000 % (Ipopt doubles it and refactorises if a factorisation ever needs more), and no scaling
-of its own (no column permutation, no row and column scaling: Ipopt has scaled the NLP
-already; MUMPS' automatic scaling made an iteration of the course up to 1.9x slower at N =
-200-400). Why: see ``benchmarks/README.md``."""
+minimum degree ordering, and a workspace of its estimate plus 100 % rather than Ipopt's default
+1000 % (Ipopt doubles it and refactorises if a factorisation ever needs more). Why: see
+``benchmarks/README.md``."""
+UNSCALED_MUMPS = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}
+"""Ipopt options that turn off MUMPS' own scaling of the KKT matrices (no column permutation,
+no row and column scaling; Ipopt has scaled the NLP already): an iteration of the obstacle
+course up to 1.9x faster at N = 200-400, the same at N = 100. Not for plans with Coulomb
+friction, whose smoothed sign functions leave rows that MUMPS' scaling does help (measured
+in ``benchmarks/README.md``); :func:`cartpend_ocp.solve.single.ipopt_options` decides."""
 BLAS_LIBRARIES = (
     "libcasadi-tp-openblas.so.0",
     "libcasadi-tp-openblas.0.dylib",

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from cartpend_ocp.check.verification import Verification, verify
-from cartpend_ocp.nlp.solvers import log_size, read_log
+from cartpend_ocp.nlp.solvers import UNSCALED_MUMPS, log_size, read_log
 from cartpend_ocp.nlp.transcription import (
     CollocationProblem,
     Structure,
@@ -244,7 +244,11 @@ def ipopt_options(scenario: Scenario) -> dict[str, Any]:
 
     The output file is the solver cache's, the wall time the context's deadline; nothing is
     printed on the terminal (a ``print_level`` asked for is the log's: :func:`log_only`).
+    Without Coulomb friction MUMPS does not scale the KKT matrices itself
+    (:data:`~cartpend_ocp.nlp.solvers.UNSCALED_MUMPS`); ``solver.ipopt`` overrides all of it.
     """
+    friction = scenario.model.friction
+    coulomb = friction.cart_coulomb > 0.0 or friction.pendulum_coulomb > 0.0
     ipopt = {
         "max_iter": scenario.solver.max_iter,
         "tol": scenario.solver.tol,
@@ -252,6 +256,7 @@ def ipopt_options(scenario: Scenario) -> dict[str, Any]:
         "file_print_level": 5,
         "honor_original_bounds": "yes",
         "sb": "yes",
+        **({} if coulomb else UNSCALED_MUMPS),
     }
     ipopt.update(scenario.solver.ipopt)
     return log_only(ipopt)
