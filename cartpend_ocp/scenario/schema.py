@@ -69,6 +69,11 @@ class FrictionConfig(Strict):
     smoothing: Annotated[PositiveFloat, sane(1e-4, 10.0, "m/s or rad/s")] = 0.01
     """eps [m/s or rad/s] of ``tanh(v / eps)``"""
 
+    @property
+    def coulomb(self) -> bool:
+        """True when either joint has Coulomb friction."""
+        return self.cart_coulomb > 0.0 or self.pendulum_coulomb > 0.0
+
 
 class ModelConfig(Strict):
     """Physical parameters of the rig."""

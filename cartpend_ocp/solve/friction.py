@@ -57,9 +57,7 @@ again than pursued."""
 
 def uses_reversal_mesh(scenario: Scenario) -> bool:
     """True for a scenario with Coulomb friction whose ``ocp.friction.mesh`` is ``reversals``."""
-    fr = scenario.model.friction
-    coulomb = fr.cart_coulomb > 0.0 or fr.pendulum_coulomb > 0.0
-    return coulomb and scenario.ocp.friction.mesh == "reversals"
+    return scenario.model.friction.coulomb and scenario.ocp.friction.mesh == "reversals"
 
 
 def smoothing_path(scenario: Scenario) -> tuple[float, ...]:

@@ -247,8 +247,6 @@ def ipopt_options(scenario: Scenario) -> dict[str, Any]:
     Without Coulomb friction MUMPS does not scale the KKT matrices itself
     (:data:`~cartpend_ocp.nlp.solvers.UNSCALED_MUMPS`); ``solver.ipopt`` overrides all of it.
     """
-    friction = scenario.model.friction
-    coulomb = friction.cart_coulomb > 0.0 or friction.pendulum_coulomb > 0.0
     ipopt = {
         "max_iter": scenario.solver.max_iter,
         "tol": scenario.solver.tol,
@@ -256,7 +254,7 @@ def ipopt_options(scenario: Scenario) -> dict[str, Any]:
         "file_print_level": 5,
         "honor_original_bounds": "yes",
         "sb": "yes",
-        **({} if coulomb else UNSCALED_MUMPS),
+        **({} if scenario.model.friction.coulomb else UNSCALED_MUMPS),
     }
     ipopt.update(scenario.solver.ipopt)
     return log_only(ipopt)
