@@ -290,17 +290,22 @@ def _dask_cluster(workers: int):
 
 def parallel_capacity(repeats: int = 3, loops: int = 3_000_000) -> dict[str, Any]:
     """The machine's own ceiling for 2 workers: the throughput of two processes running a
-    pure-Python loop at once over one running it alone (median of ``repeats``; 2.0 on two
-    free cores)."""
+    pure-Python loop at once over one running it alone (2.0 on two free cores).
+
+    Both workers spin once untimed first; the ratio is then taken from the least time of
+    ``repeats`` for each (as ``timeit`` does), since a neighbour's load only ever adds time.
+    ``ratios`` keeps each repeat's own ratio, which can stray above 2 on a noisy machine.
+    """
     import multiprocessing
 
-    ratios = []
+    alone, both = [], []
     with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, [loops // 10] * 2, chunksize=1)
         for _ in range(repeats):
-            alone = pool.apply(_spin, (loops,))
-            both = pool.map(_spin, [loops, loops], chunksize=1)
-            ratios.append(2 * alone / max(both))
-    return {"ratio": float(np.median(ratios)), "ratios": ratios, "loops": loops}
+            alone.append(pool.apply(_spin, (loops,)))
+            both.append(max(pool.map(_spin, [loops, loops], chunksize=1)))
+    ratios = [2 * a / b for a, b in zip(alone, both, strict=True)]
+    return {"ratio": 2 * min(alone) / min(both), "ratios": ratios, "loops": loops}
 
 
 def _spin(loops: int) -> float:

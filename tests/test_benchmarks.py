@@ -41,7 +41,8 @@ def test_quick_benchmark_writes_results(tmp_path):
     ]
     assert all(t["neighbour_starts"] > 0 for t in dask if t["mode"] == "dask-neighbour")
     assert all(t["solved"] == t["runs"] and t["processes"] <= t["workers"] for t in dask)
-    assert 0 < results["parallel_capacity"]["ratio"] < 2.5
+    capacity = results["parallel_capacity"]  # a timing: its size belongs to the report
+    assert len(capacity["ratios"]) == 3 and capacity["ratio"] > 0
     pictures = results["pictures"]
     assert [t["plots"] for t in pictures] == [False, True]
     assert [t["pictures"] for t in pictures] == [0, 3 * pictures[1]["runs"]]
