@@ -75,6 +75,10 @@ solver), about half the heap that glibc keeps after the coarse solves (69 MiB wi
 N + N/2 + ... < 2N, linear, but the fit over N = 50-400 includes the step from one mesh at
 N = 50 to two at N = 100.
 
+The next two paragraphs were measured with MUMPS' own scaling on. The package now turns it
+off for plans without Coulomb friction (`UNSCALED_MUMPS`, a third fewer seconds for the
+course at N = 400, 201 iterations against 209); their counts were not measured again.
+
 Why an iteration costs more than one factorisation: in about two thirds of them (the first
 52 of 76 at N = 100 in one solve) MUMPS finds one or two negative eigenvalues more than Ipopt
 needs, and Ipopt's regularisation takes two to four factorisations. The equality Jacobian has
