@@ -37,8 +37,8 @@ from cartpend_ocp.identify.discrete import PARAMETERS, SEED_ESTIMATED, parameter
 from cartpend_ocp.identify.estimate import ProblemCache
 from cartpend_ocp.identify.excite import ExcitationSettings, design_excitation
 from cartpend_ocp.identify.information import predict
-from cartpend_ocp.identify.rig import ACCURACY_TARGETS as TARGETS
 from cartpend_ocp.identify.rig import (
+    ACCURACY_TARGETS,
     IDEAL_SENSORS,
     Rig,
     Sensors,
@@ -130,7 +130,7 @@ def accuracy(scenario, t, force, start, profile: str, logs: int, jit: bool) -> d
         "logs": logs,
         "identified": statuses.count("identified"),
         "max_error": dict(zip(SEED_ESTIMATED, worst.tolist(), strict=True)),
-        "targets_met": bool(np.all(worst <= np.array(list(TARGETS.values())))),
+        "targets_met": bool(np.all(worst <= np.array(list(ACCURACY_TARGETS.values())))),
         "median_abs_z": dict(zip(SEED_ESTIMATED, np.median(z, axis=0).tolist(), strict=True)),
         "ci95_coverage": float(np.mean(inside)),
         "ci95_total_coverage": float(np.mean(inside_total)),

@@ -14,8 +14,8 @@ from cartpend_ocp.identify.api import IdentifySettings, identify
 from cartpend_ocp.identify.discrete import PARAMETERS, parameter_vector
 from cartpend_ocp.identify.log import LogError, RigLog
 from cartpend_ocp.identify.result import identified_scenario, identified_yaml
-from cartpend_ocp.identify.rig import ACCURACY_TARGETS as TARGETS
 from cartpend_ocp.identify.rig import (
+    ACCURACY_TARGETS,
     IDEAL_SENSORS,
     Rig,
     hidden_model,
@@ -29,7 +29,7 @@ def test_the_estimates_meet_the_targets(identified, default_scenario):
     assert result.status == "identified", result.message
     plant = hidden_model(default_scenario.model.to_model())
     truth = dict(zip(PARAMETERS, parameter_vector(plant), strict=True))
-    for name, tolerance in TARGETS.items():
+    for name, tolerance in ACCURACY_TARGETS.items():
         assert abs(result.estimate(name).value / truth[name] - 1) < tolerance, name
 
 
@@ -37,7 +37,7 @@ def test_the_json_body_has_the_contract_keys(identified):
     _, result = identified
     body = json.loads(json.dumps(result.to_json()))
     assert body["status"] == "identified"
-    assert set(body["estimates"]) == set(TARGETS)
+    assert set(body["estimates"]) == set(ACCURACY_TARGETS)
     for entry in body["estimates"].values():
         low, high = entry["ci95"]
         assert low < entry["value"] < high and entry["std"] > 0
